@@ -144,9 +144,9 @@ class Surface:
 
     @cached_property
     def _edge_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        e = np.sort(self.edges_directed, axis=1)
-        uniq, inverse, counts = np.unique(e, axis=0, return_inverse=True, return_counts=True)
-        return uniq, inverse.ravel(), counts
+        from .geometry.topology import unique_edges
+
+        return unique_edges(self.faces, self.n_points)
 
     @property
     def edges(self) -> np.ndarray:
@@ -211,8 +211,8 @@ class Surface:
     def is_consistently_oriented(self) -> bool:
         """True when every interior edge is used once in each direction."""
         d = self.edges_directed
-        uniq = np.unique(d, axis=0)
-        return len(uniq) == len(d)
+        keys = d[:, 0] * np.int64(max(self.n_points, 1)) + d[:, 1]
+        return len(np.unique(keys)) == len(d)
 
     def submesh(self, face_ids: np.ndarray, name: str | None = None) -> tuple[Surface, np.ndarray]:
         """Return the surface made of ``faces[face_ids]`` and the kept vertex ids.

@@ -1,0 +1,242 @@
+"""A conforming, non-penetrating cartilage-cartilage interface.
+
+Each cartilage takes half of the local bone-to-bone gap along its own normal, so the two
+layers overlap slightly wherever the normals are not aligned with the shortest path between
+the bones. The overlap is removed in two stages, moving only articulating-surface vertices
+(the bones and the bone-side surfaces never move):
+
+1. **Split surface.** With ``phi(x) = d_femur(x) - d_pelvis(x)`` (1-Lipschitz distances, so
+   ``phi`` is 2-Lipschitz), every femoral top vertex is pulled back along its normal until
+   ``phi <= -s`` and every acetabular one until ``phi >= s``, with ``s = clearance / 2``
+   (at least 1e-4 mm). Vertices on opposite sides of the mid-surface cannot coincide.
+2. **Exact checks and fix.** Straight triangles between those vertices can still sag
+   across; so the exact tests are run - triangle-triangle intersection between the two closed
+   surfaces, winding-number inside tests of every vertex and face centroid of one in the
+   other, each top surface against the opposite bone, and the clearance - and the
+   offending top vertices are lowered a little, until none remain.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CartilageError
+from ..geometry.distance import SurfaceDistance
+from ..geometry.intersect import intersecting_pairs
+from ..surface import Surface
+from .hip import BonePair
+from .model import Cartilage
+from .params import InterfaceParams
+
+__all__ = ["InterfaceReport", "resolve_interface", "interface_violations"]
+
+log = logging.getLogger(__name__)
+
+#: No top vertex is lowered below this thickness (mm): keeps the rim wall non-degenerate.
+MIN_THICKNESS = 1e-3
+
+
+@dataclass(frozen=True)
+class InterfaceReport:
+    """What :func:`resolve_interface` did and what the final checks found."""
+
+    clipped_femoral: int
+    clipped_acetabular: int
+    max_reduction_femoral: float
+    max_reduction_acetabular: float
+    fix_rounds: int
+    intersecting_pairs: int
+    inside_points: int
+    bone_penetrations: int
+    clearance_violations: int
+    min_separation: float
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def _winding(surface: Surface, q: np.ndarray) -> np.ndarray:
+    import igl
+
+    if len(q) == 0:
+        return np.zeros(0)
+    bvh = igl.FastWindingNumberBVH()
+    bvh.init(np.ascontiguousarray(surface.points), np.ascontiguousarray(surface.faces), 2)
+    return np.asarray(bvh.winding_number(np.ascontiguousarray(q, dtype=np.float64)))
+
+
+def _clip_to_side(c: Cartilage, own: SurfaceDistance, other: SurfaceDistance, s: float,
+                  iterations: int = 14) -> tuple[np.ndarray, int]:
+    """Largest thickness per vertex with ``d_own - d_other <= -s`` at the top vertex."""
+    base = c.base_points
+    n = c.normals
+    t = c.thickness.copy()
+
+    def phi(tt: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        q = base[idx] + tt[:, None] * n[idx]
+        return own(q)[0] - other(q)[0]
+
+    idx = np.arange(len(t))
+    bad = idx[phi(t, idx) > -s]
+    if len(bad) == 0:
+        return t, 0
+    lo = np.zeros(len(bad))
+    hi = t[bad].copy()
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        ok = phi(mid, bad) <= -s
+        lo = np.where(ok, mid, lo)
+        hi = np.where(ok, hi, mid)
+    t[bad] = np.maximum(lo, MIN_THICKNESS)
+    return t, len(bad)
+
+
+def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
+                         pair: BonePair | None = None) -> dict[str, np.ndarray]:
+    """Find the top vertices of each cartilage that break the interface rules.
+
+    Returns
+    -------
+    dict
+        ``"femoral"`` and ``"acetabular"``: (k,) int local vertex ids to lower;
+        ``"pairs"``: (k, 2) int intersecting face pairs between the closed surfaces;
+        ``"inside"``: count of vertices/centroids of one inside the other;
+        ``"bone"``: count of top vertices inside, or top faces crossing, the opposite bone;
+        ``"clearance"``: count of top vertices closer than ``clearance`` to the other layer.
+    """
+    cf, ca = fem.closed_surface, ace.closed_surface
+    pf, pa = len(fem.vertices), len(ace.vertices)
+    flag_f: list[np.ndarray] = []
+    flag_a: list[np.ndarray] = []
+
+    pairs = intersecting_pairs(cf.points, cf.faces, ca.points, ca.faces)
+    if len(pairs):
+        vf = cf.faces[pairs[:, 0]].ravel()
+        va = ca.faces[pairs[:, 1]].ravel()
+        flag_f.append(vf[vf >= pf] - pf)
+        flag_a.append(va[va >= pa] - pa)
+
+    n_inside = 0
+    for me, other_closed, p, flags in ((fem, ca, pf, flag_f), (ace, cf, pa, flag_a)):
+        top = me.top_points
+        q = np.vstack([top, top[me.faces].mean(axis=1)])
+        # only points inside the other's bounding box can be inside it
+        lo, hi = other_closed.bounds
+        near = np.flatnonzero(np.all((q >= lo) & (q <= hi), axis=1))
+        inside = np.zeros(len(q), dtype=bool)
+        inside[near] = _winding(other_closed, q[near]) > 0.5
+        n_inside += int(inside.sum())
+        v_in = np.flatnonzero(inside[:p])
+        f_in = np.flatnonzero(inside[p:])
+        flags.append(v_in)
+        flags.append(me.faces[f_in].ravel())
+
+    n_bone = 0
+    if pair is not None:
+        for me, bone, flags in ((fem, pair.pelvis, flag_f), (ace, pair.femur, flag_a)):
+            top = me.top_points
+            inside = pair.winding(bone, top) > 0.5
+            n_bone += int(inside.sum())
+            flags.append(np.flatnonzero(inside))
+            # faces of the bone near this cartilage only
+            lo = top.min(axis=0) - 1.0
+            hi = top.max(axis=0) + 1.0
+            c = bone.face_centroids
+            near = np.flatnonzero(np.all((c > lo) & (c < hi), axis=1))
+            if len(near):
+                bp = intersecting_pairs(top, me.faces, bone.points, bone.faces[near])
+                n_bone += len(bp)
+                flags.append(me.faces[bp[:, 0]].ravel() if len(bp) else np.zeros(0, np.int64))
+
+    n_clear = 0
+    if clearance > 0:
+        dist_a = SurfaceDistance(Surface(ace.top_points, ace.faces))
+        dist_f = SurfaceDistance(Surface(fem.top_points, fem.faces))
+        df = dist_a(fem.top_points)[0]
+        da = dist_f(ace.top_points)[0]
+        tight_f = np.flatnonzero(df < clearance * (1 - 1e-6))
+        tight_a = np.flatnonzero(da < clearance * (1 - 1e-6))
+        n_clear = len(tight_f) + len(tight_a)
+        flag_f.append(tight_f)
+        flag_a.append(tight_a)
+
+    def _u(flags: list[np.ndarray]) -> np.ndarray:
+        return np.unique(np.concatenate(flags)).astype(np.int64) if flags else np.zeros(0, int)
+
+    return {"femoral": _u(flag_f), "acetabular": _u(flag_a), "pairs": pairs,
+            "inside": np.int64(n_inside), "bone": np.int64(n_bone),
+            "clearance": np.int64(n_clear)}
+
+
+def resolve_interface(fem: Cartilage, ace: Cartilage, pair: BonePair,
+                      params: InterfaceParams | None = None
+                      ) -> tuple[Cartilage, Cartilage, InterfaceReport]:
+    """Make the two cartilages non-penetrating (and ``clearance`` apart).
+
+    Parameters
+    ----------
+    fem, ace : Cartilage
+        Femoral and acetabular cartilage on ``pair.femur`` and ``pair.pelvis``.
+    pair : BonePair
+    params : InterfaceParams, optional
+
+    Returns
+    -------
+    fem, ace : Cartilage
+        With lowered thickness where needed.
+    report : InterfaceReport
+
+    Raises
+    ------
+    CartilageError
+        When violations remain after ``params.max_iterations`` rounds.
+    """
+    p = params or InterfaceParams()
+    s = max(0.5 * p.clearance, 0.0025)
+    t0f, t0a = fem.thickness.copy(), ace.thickness.copy()
+    tf, nf = _clip_to_side(fem, pair.to_femur, pair.to_pelvis, s)
+    ta, na = _clip_to_side(ace, pair.to_pelvis, pair.to_femur, s)
+    fem = fem.with_thickness(tf)
+    ace = ace.with_thickness(ta)
+    step_f = np.full(len(tf), 0.01)
+    step_a = np.full(len(ta), 0.01)
+    rounds = 0
+    with_bones = False  # the split surface keeps tops out of the opposite bone: check at the end
+    while True:
+        v = interface_violations(fem, ace, p.clearance, pair if with_bones else None)
+        if len(v["femoral"]) == 0 and len(v["acetabular"]) == 0:
+            if with_bones:
+                break
+            with_bones = True
+            continue
+        if rounds == p.max_iterations:
+            raise CartilageError(
+                f"interface: after {rounds} rounds {len(v['pairs'])} face pairs still "
+                f"intersect, {int(v['inside'])} points lie inside the other cartilage and "
+                f"{int(v['bone'])} enter the opposite bone; the bones may overlap or nearly "
+                "touch")
+        rounds += 1
+        for c, ids, step in ((fem, v["femoral"], step_f), (ace, v["acetabular"], step_a)):
+            t = c.thickness.copy()
+            t[ids] = np.maximum(t[ids] - step[ids], MIN_THICKNESS)
+            step[ids] *= 2.0
+            if c is fem:
+                fem = fem.with_thickness(t)
+            else:
+                ace = ace.with_thickness(t)
+    dist_a = SurfaceDistance(ace.top_surface)
+    sep = float(dist_a(fem.top_points)[0].min())
+    report = InterfaceReport(
+        clipped_femoral=int(nf), clipped_acetabular=int(na),
+        max_reduction_femoral=float((t0f - fem.thickness).max(initial=0.0)),
+        max_reduction_acetabular=float((t0a - ace.thickness).max(initial=0.0)),
+        fix_rounds=int(rounds), intersecting_pairs=len(v["pairs"]),
+        inside_points=int(v["inside"]), bone_penetrations=int(v["bone"]),
+        clearance_violations=int(v["clearance"]), min_separation=sep)
+    log.info("interface: clipped %d femoral and %d acetabular vertices (max %.3f / %.3f mm), "
+             "%d fix rounds", nf, na, report.max_reduction_femoral,
+             report.max_reduction_acetabular, rounds)
+    return fem, ace, report

@@ -1,0 +1,227 @@
+"""Cartilage generation parameters: frozen dataclasses with the paper's defaults, in mm.
+
+The paper counts its trimming in triangle layers and its curvature neighbourhood in rings,
+which mean different widths on bones meshed at different resolutions. Here every width is
+in millimetres, measured along the bone surface. The defaults were calibrated on the shared
+hip (edges about 1 mm on the femur and 1.5 mm on the pelvis) so that coverage area and mean
+thickness match what the research code produces there with the paper's parameters (femoral
+5891 mm^2 / 0.84 mm, acetabular 3122 mm^2 / 0.99 mm); being widths, they then mean the same
+on a bone meshed at 0.5 mm or 2.4 mm. (The acetabular trim is 0 mm: the research code's
+two-layer trim combined with its distance filter yields a region as large as our untrimmed
+distance-filtered one.)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["FemoralParams", "AcetabularParams", "InterfaceParams", "HipParams",
+           "load_params", "params_to_toml"]
+
+
+@dataclass(frozen=True)
+class FemoralParams:
+    """Femoral cartilage (primary bone: femur; secondary: pelvis).
+
+    Attributes
+    ----------
+    delta : float
+        Distance filter (mm): femur faces whose barycentre lies within ``delta`` of the pelvis
+        start the region (paper: 4.2).
+    trim_width : float
+        Band removed along the region's rim (mm, along the surface); paper: 7 triangle layers
+        (calibrated equivalent on the shared hip: 5 mm).
+    curvature_radius : float
+        Neighbourhood of the quadric curvature fit (mm); paper: 20 rings (about 18 mm on
+        the shared hip's 1 mm edges).
+    curvature_measure : str
+        ``mean`` (default), ``gaussian``, ``max`` or ``min``.
+    kappa_min, kappa_max : float
+        Faces whose curvature lies in this range (1/mm) are added by region growing
+        (paper: 0.026 and inf).
+    growth_limit : float
+        Safeguard: growth never reaches farther than this (mm) from the initial region.
+    thickness_factor : float
+        Thickness = factor x distance to the pelvis (0.5: each side takes half the gap).
+    blend_order : int
+        1 harmonic, 2 biharmonic blending to the rim (paper: 2).
+    rim_thickness : float
+        The rim is blunted to this minimum thickness (mm) instead of a knife edge, so that
+        volumetric meshes have no slivers there.
+    """
+
+    delta: float = 4.2
+    trim_width: float = 5.0
+    curvature_radius: float = 18.0
+    curvature_measure: str = "mean"
+    kappa_min: float = 0.026
+    kappa_max: float = math.inf
+    growth_limit: float = 35.0
+    thickness_factor: float = 0.5
+    blend_order: int = 2
+    rim_thickness: float = 0.1
+
+
+@dataclass(frozen=True)
+class AcetabularParams:
+    """Acetabular (pelvic) cartilage (primary bone: pelvis; secondary: femur).
+
+    Attributes
+    ----------
+    delta : float
+        Distance filter (mm) (paper: 3).
+    trim_width : float
+        Band removed along the rim of the bone-attached region (mm); paper: 2 layers
+        (calibrated equivalent on the shared hip: 0 mm, see the module notes).
+    extrusion_trim_width : float
+        Further band removed to get the extruded part (mm); research code: 2 more layers.
+        Between it and the rim the thickness is blended to zero.
+    thickness_factor, blend_order, rim_thickness
+        As for :class:`FemoralParams`.
+    """
+
+    delta: float = 3.0
+    trim_width: float = 0.0
+    extrusion_trim_width: float = 1.5
+    thickness_factor: float = 0.5
+    blend_order: int = 2
+    rim_thickness: float = 0.1
+
+
+@dataclass(frozen=True)
+class InterfaceParams:
+    """Cartilage-cartilage interface.
+
+    Attributes
+    ----------
+    clearance : float
+        Minimum gap kept between the two cartilages (mm); 0 lets them touch but never
+        interpenetrate.
+    contact_tolerance : float
+        Faces of one articulating surface within this distance of the other count as
+        contact area (mm).
+    max_iterations : int
+        Rounds of the exact triangle-level check and fix.
+    """
+
+    clearance: float = 0.0
+    contact_tolerance: float = 0.1
+    max_iterations: int = 30
+
+
+@dataclass(frozen=True)
+class HipParams:
+    """All parameters of hip cartilage generation."""
+
+    femoral: FemoralParams = field(default_factory=FemoralParams)
+    acetabular: AcetabularParams = field(default_factory=AcetabularParams)
+    interface: InterfaceParams = field(default_factory=InterfaceParams)
+
+    def override(self, section: str, **values: Any) -> HipParams:
+        """Return a copy with values of one section replaced (``"femoral"`` etc.)."""
+        cur = getattr(self, section)
+        return replace(self, **{section: _replace_checked(cur, section, values)})
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return {f.name: asdict(getattr(self, f.name)) for f in fields(self)}
+
+
+def _replace_checked(obj: Any, section: str, values: dict[str, Any]) -> Any:
+    known = {f.name: f for f in fields(obj)}
+    clean = {}
+    for k, v in values.items():
+        if k not in known:
+            raise InputError(f"unknown parameter {section}.{k}; known: {', '.join(known)}")
+        default = getattr(obj, k)
+        try:
+            if isinstance(default, bool):
+                v = bool(v)
+            elif isinstance(default, int):
+                v = int(v)
+            elif isinstance(default, float):
+                v = float(v)
+            else:
+                v = str(v)
+        except (TypeError, ValueError):
+            raise InputError(f"parameter {section}.{k}: cannot use {v!r}") from None
+        clean[k] = v
+    new = replace(obj, **clean)
+    _validate(new, section)
+    return new
+
+
+def _validate(obj: Any, section: str) -> None:
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, float) and math.isnan(v):
+            raise InputError(f"parameter {section}.{f.name} is NaN")
+        if f.name in {"delta", "curvature_radius", "thickness_factor", "growth_limit"} and v <= 0:
+            raise InputError(f"parameter {section}.{f.name} must be positive, got {v}")
+        if f.name in {"trim_width", "extrusion_trim_width", "rim_thickness", "clearance",
+                      "contact_tolerance"} and v < 0:
+            raise InputError(f"parameter {section}.{f.name} must be >= 0, got {v}")
+        if f.name == "blend_order" and v not in (1, 2, 3):
+            raise InputError(f"parameter {section}.blend_order must be 1, 2 or 3, got {v}")
+        if f.name == "curvature_measure" and v not in ("mean", "gaussian", "max", "min"):
+            raise InputError(f"parameter {section}.curvature_measure must be mean, gaussian, "
+                             f"max or min, got {v!r}")
+
+
+def load_params(path: str | os.PathLike[str] | None = None, base: HipParams | None = None
+                ) -> HipParams:
+    """Read parameters from a TOML file with ``[femoral]``, ``[acetabular]``, ``[interface]``
+    tables; missing values keep their defaults."""
+    params = base or HipParams()
+    if path is None:
+        return params
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: parameter file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    for section, values in data.items():
+        if section not in {"femoral", "acetabular", "interface"}:
+            raise InputError(f"{path}: unknown section [{section}]; use [femoral], "
+                             "[acetabular] or [interface]")
+        if not isinstance(values, dict):
+            raise InputError(f"{path}: {section} must be a table")
+        try:
+            params = params.override(section, **values)
+        except InputError as exc:
+            raise InputError(f"{path}: {exc}") from None
+    return params
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def params_to_toml(params: HipParams) -> str:
+    """The parameters as TOML text (loadable with :func:`load_params`)."""
+    lines = ["# cargen_fe cartilage parameters (mm, 1/mm)"]
+    for section, values in params.to_dict().items():
+        lines.append(f"\n[{section}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in values.items()]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,368 @@
+"""Mesh cleaning: turn a raw triangle soup into a closed, manifold, outward surface.
+
+Steps (each counted in :class:`CleanReport`): merge duplicate vertices, drop degenerate and
+duplicate faces, keep the largest connected piece, fill small holes, orient faces
+consistently outward, and repair sliver triangles (collapse needles, flip caps). The result
+is *the* bone from then on: cartilage is built on it and it is what gets written out.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .errors import InputError
+from .geometry.topology import half_edges, unique_edges, unique_rows_sorted
+from .surface import Surface
+
+__all__ = ["CleanReport", "clean_surface", "triangle_angles"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class CleanReport:
+    """What :func:`clean_surface` changed (counts)."""
+
+    name: str
+    points_in: int
+    faces_in: int
+    merged_vertices: int = 0
+    degenerate_faces: int = 0
+    duplicate_faces: int = 0
+    unreferenced_vertices: int = 0
+    dropped_pieces: int = 0
+    dropped_piece_faces: int = 0
+    filled_holes: int = 0
+    flipped_orientation: bool = False
+    collapsed_edges: int = 0
+    flipped_edges: int = 0
+    min_angle_before: float = float("nan")
+    min_angle_after: float = float("nan")
+    points_out: int = 0
+    faces_out: int = 0
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def with_note(self, note: str) -> CleanReport:
+        return replace(self, notes=(*self.notes, note))
+
+    def to_dict(self) -> dict:
+        d = self.__dict__.copy()
+        d["notes"] = list(self.notes)
+        return d
+
+
+def triangle_angles(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Interior angles in degrees.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    faces : (m, 3) int
+
+    Returns
+    -------
+    angles : (m, 3) float
+        Angle at each corner of each face.
+    """
+    p = points[faces]
+    out = np.empty((len(faces), 3))
+    for k in range(3):
+        a = p[:, k]
+        u = p[:, (k + 1) % 3] - a
+        v = p[:, (k + 2) % 3] - a
+        nu = np.linalg.norm(u, axis=1)
+        nv = np.linalg.norm(v, axis=1)
+        cos = np.einsum("ij,ij->i", u, v) / np.maximum(nu * nv, 1e-300)
+        out[:, k] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return out
+
+
+def _merge_close(points: np.ndarray, faces: np.ndarray, tol: float) -> tuple[np.ndarray,
+                                                                             np.ndarray, int]:
+    """Merge vertices closer than ``tol``; representative = mean of its cluster."""
+    n = len(points)
+    pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
+    if len(pairs) == 0:
+        return points, faces, 0
+    g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    ncomp, label = connected_components(g, directed=False)
+    counts = np.bincount(label, minlength=ncomp)
+    new_pts = np.zeros((ncomp, 3))
+    np.add.at(new_pts, label, points)
+    new_pts /= counts[:, None]
+    # keep exact coordinates for singletons
+    single = counts[label] == 1
+    new_pts[label[single]] = points[single]
+    return new_pts, label[faces], n - ncomp
+
+
+def _drop_bad_faces(faces: np.ndarray) -> tuple[np.ndarray, int, int]:
+    f = faces
+    ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
+    n_degen = int(np.count_nonzero(~ok))
+    f = f[ok]
+    first, _ = unique_rows_sorted(f, int(f.max()) + 1 if len(f) else 1)
+    n_dup = len(f) - len(first)
+    return f[np.sort(first)], n_degen, n_dup
+
+
+def _compact(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    used, inv = np.unique(faces, return_inverse=True)
+    return points[used], inv.reshape(-1, 3), len(points) - len(used)
+
+
+def _boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
+    """Ordered vertex loops of the boundary (directed so the fill keeps orientation)."""
+    he = half_edges(faces)
+    _, inv, cnt = unique_edges(faces, int(faces.max()) + 1)
+    bnd = he[cnt[inv] == 1]
+    if len(bnd) == 0:
+        return []
+    nxt = {}
+    for a, b in bnd:  # boundary edges only: small
+        nxt.setdefault(int(a), []).append(int(b))
+    loops = []
+    seen: set[int] = set()
+    for start in list(nxt):
+        if start in seen:
+            continue
+        loop = [start]
+        seen.add(start)
+        cur = start
+        while True:
+            cands = nxt.get(cur, [])
+            if not cands:
+                break
+            cur = cands.pop()
+            if cur == start:
+                break
+            if cur in seen:
+                break
+            seen.add(cur)
+            loop.append(cur)
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+def _fill_holes(points: np.ndarray, faces: np.ndarray, name: str,
+                max_perimeter: float) -> tuple[np.ndarray, np.ndarray, int]:
+    loops = _boundary_loops(faces)
+    if not loops:
+        return points, faces, 0
+    new_pts = [points]
+    new_faces = [faces]
+    n = len(points)
+    for loop in loops:
+        p = points[loop]
+        per = float(np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).sum())
+        if per > max_perimeter or len(loop) < 3:
+            raise InputError(
+                f"{name}: the surface is open: a hole with {len(loop)} boundary edges and "
+                f"perimeter {per:.1f} mm (at {np.round(p.mean(axis=0), 1).tolist()}); holes up "
+                f"to {max_perimeter:g} mm are filled automatically, close larger ones first")
+        c = p.mean(axis=0)
+        # boundary half-edges run a->b inside the mesh; the fill runs b->a
+        ring = np.c_[np.roll(loop, -1), loop, np.full(len(loop), n)]
+        new_pts.append(c[None])
+        new_faces.append(ring)
+        n += 1
+    log.warning("%s: filled %d hole(s) in the surface", name, len(loops))
+    return np.vstack(new_pts), np.vstack(new_faces), len(loops)
+
+
+def _flip_caps(points: np.ndarray, faces: np.ndarray, max_angle: float = 150.0,
+               rounds: int = 8) -> tuple[np.ndarray, int]:
+    """Flip the edge opposite a cap's obtuse angle when that raises the pair's min angle."""
+    total = 0
+    f = faces.copy()
+    for _ in range(rounds):
+        ang = triangle_angles(points, f)
+        cap = np.flatnonzero(ang.max(axis=1) > max_angle)
+        if len(cap) == 0:
+            break
+        m = len(f)
+        n = len(points)
+        uniq, inv, cnt = unique_edges(f, n)
+        # half-edge k*m+i is edge (f[i,k], f[i,k+1]); the angle opposite it is at corner k+2
+        corner = ang.argmax(axis=1)[cap]
+        he_idx = ((corner + 1) % 3) * m + cap  # edge opposite the obtuse corner
+        # find the twin half-edge
+        order = np.argsort(inv, kind="stable")
+        starts = np.searchsorted(inv[order], np.arange(len(uniq)))
+        eid = inv[he_idx]
+        good = cnt[eid] == 2
+        he_idx, eid, cap = he_idx[good], eid[good], cap[good]
+        h0 = order[starts[eid]]
+        h1 = order[starts[eid] + 1]
+        twin = np.where(h0 == he_idx, h1, h0)
+        f1 = he_idx % m
+        f2 = twin % m
+        k1 = he_idx // m
+        k2 = twin // m
+        a = f[f1, k1]
+        b = f[f1, (k1 + 1) % 3]
+        c = f[f1, (k1 + 2) % 3]
+        d = f[f2, (k2 + 2) % 3]
+        # new edge c-d must not exist already
+        ukeys = uniq[:, 0] * n + uniq[:, 1]
+        nk = np.minimum(c, d) * n + np.maximum(c, d)
+        pos = np.clip(np.searchsorted(ukeys, nk), 0, len(ukeys) - 1)
+        exists = ukeys[pos] == nk
+        t_new1 = np.c_[a, d, c]
+        t_new2 = np.c_[d, b, c]
+        old_min = np.minimum(ang[f1].min(axis=1), ang[f2].min(axis=1))
+        new_min = np.minimum(triangle_angles(points, t_new1).min(axis=1),
+                             triangle_angles(points, t_new2).min(axis=1))
+        # normals must not fold (keep orientation)
+        def _n(t):
+            p = points[t]
+            return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        n_old = _n(f[f1]) + _n(f[f2])
+        ok_orient = (np.einsum("ij,ij->i", _n(t_new1), n_old) > 0) & (
+            np.einsum("ij,ij->i", _n(t_new2), n_old) > 0)
+        ok = (~exists) & (new_min > old_min + 1e-9) & ok_orient & (c != d)
+        idx = np.flatnonzero(ok)
+        # independent set: each face in at most one flip
+        used = np.zeros(m, dtype=bool)
+        chosen = []
+        for i in idx[np.argsort(old_min[idx])]:  # worst first; only a few hundred caps
+            if used[f1[i]] or used[f2[i]]:
+                continue
+            used[f1[i]] = used[f2[i]] = True
+            chosen.append(i)
+        if not chosen:
+            break
+        ch = np.array(chosen)
+        f[f1[ch]] = t_new1[ch]
+        f[f2[ch]] = t_new2[ch]
+        total += len(ch)
+    return f, total
+
+
+def _orient(points: np.ndarray, faces: np.ndarray, name: str) -> tuple[np.ndarray, bool]:
+    import igl
+
+    he = half_edges(faces)
+    n = np.int64(len(points))
+    consistent = len(np.unique(he[:, 0] * n + he[:, 1])) == len(he)
+    ff = faces if consistent else igl.bfs_orient(faces)[0]
+    vol = np.einsum("ij,ij->i", points[ff[:, 0]],
+                    np.cross(points[ff[:, 1]], points[ff[:, 2]])).sum() / 6.0
+    flipped = not np.array_equal(ff, faces)
+    if vol < 0:
+        ff = ff[:, ::-1].copy()
+        flipped = True
+    return ff, flipped
+
+
+def _largest_piece(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int, int]:
+    n = len(points)
+    m = len(faces)
+    rows = np.repeat(np.arange(m), 3)
+    g = sp.coo_matrix((np.ones(3 * m), (rows, faces.ravel())), shape=(m, n)).tocsr()
+    ncomp, lab = connected_components(g @ g.T, directed=False)
+    if ncomp == 1:
+        return faces, 0, 0
+    p = points[faces]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    comp_area = np.bincount(lab, weights=area, minlength=ncomp)
+    keep = int(np.argmax(comp_area))
+    mask = lab == keep
+    return faces[mask], ncomp - 1, int(np.count_nonzero(~mask))
+
+
+def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", *,
+                  merge_tol: float | None = None, repair_slivers: bool = True,
+                  sliver_edge_fraction: float = 0.1, max_hole_perimeter: float = 200.0,
+                  ) -> tuple[Surface, CleanReport]:
+    """Clean a triangle surface.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+        Vertex coordinates in mm.
+    faces : (m, 3) int
+        Triangles.
+    name : str
+        Label for messages (the file name).
+    merge_tol : float, optional
+        Vertices closer than this are merged (mm). Default: 1e-6 x the bounding-box diagonal.
+    repair_slivers : bool
+        Collapse edges shorter than ``sliver_edge_fraction`` x the mean edge length (needles)
+        and flip edges opposite angles above 150 degrees (caps). Moves vertices by at most half
+        the collapsed edge (0.05 mm on a 1 mm mesh).
+    max_hole_perimeter : float
+        Holes up to this perimeter (mm) are closed with a fan; larger ones are an error.
+
+    Returns
+    -------
+    surface : Surface
+    report : CleanReport
+
+    Raises
+    ------
+    InputError
+        Non-manifold edges, large holes, or nothing left after cleaning.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    rep = dict(name=name, points_in=len(points), faces_in=len(faces))
+    if len(faces) == 0:
+        raise InputError(f"{name}: the mesh has no faces")
+    if not np.all(np.isfinite(points)):
+        raise InputError(f"{name}: NaN or infinite vertex coordinates")
+    diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+    tol = merge_tol if merge_tol is not None else 1e-6 * max(diag, 1e-12)
+    pts, f, merged = _merge_close(points, faces, tol)
+    f, degen, dup = _drop_bad_faces(f)
+    pts, f, unref = _compact(pts, f)
+    if len(f) == 0:
+        raise InputError(f"{name}: no valid faces remain after removing degenerate ones")
+    ang_before = triangle_angles(pts, f).min()
+    # non-manifold edges
+    _, _, cnt = unique_edges(f, len(pts))
+    nonman = int(np.count_nonzero(cnt > 2))
+    if nonman:
+        raise InputError(f"{name}: {nonman} non-manifold edges (shared by more than two faces); "
+                         "repair the segmentation surface (e.g. remesh it) first")
+    f, dropped, dropped_faces = _largest_piece(pts, f)
+    if dropped:
+        log.warning("%s: kept the largest connected piece, dropped %d small piece(s) with %d "
+                    "faces", name, dropped, dropped_faces)
+    pts, f, unref2 = _compact(pts, f)
+    pts, f, holes = _fill_holes(pts, f, name, max_hole_perimeter)
+    f, flipped = _orient(pts, f, name)
+    collapsed = 0
+    nflip = 0
+    if repair_slivers:
+        e, _, _ = unique_edges(f, len(pts))
+        el = np.linalg.norm(pts[e[:, 0]] - pts[e[:, 1]], axis=1)
+        short = sliver_edge_fraction * float(el.mean())
+        p2, f2, c2 = _merge_close(pts, f, short)
+        f2, _, _ = _drop_bad_faces(f2)
+        p2, f2, _ = _compact(p2, f2)
+        s2 = Surface(p2, f2, name)
+        if c2 and s2.is_closed and s2.is_consistently_oriented:
+            pts, f, collapsed = p2, f2, c2
+        elif c2:
+            log.info("%s: short-edge collapse would break manifoldness; skipped", name)
+        f, nflip = _flip_caps(pts, f)
+    surf = Surface(pts, f, name)
+    if not surf.is_closed:
+        raise InputError(f"{name}: the surface is not closed after cleaning "
+                         f"({len(surf.boundary_edges)} open edges)")
+    ang_after = triangle_angles(surf.points, surf.faces).min()
+    report = CleanReport(**rep, merged_vertices=merged, degenerate_faces=degen,
+                         duplicate_faces=dup, unreferenced_vertices=unref + unref2,
+                         dropped_pieces=dropped, dropped_piece_faces=dropped_faces,
+                         filled_holes=holes, flipped_orientation=flipped,
+                         collapsed_edges=collapsed, flipped_edges=nflip,
+                         min_angle_before=float(ang_before), min_angle_after=float(ang_after),
+                         points_out=surf.n_points, faces_out=surf.n_faces)
+    return surf, report

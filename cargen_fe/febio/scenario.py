@@ -1,0 +1,558 @@
+"""The load case of a hip model: materials, contacts, boundary conditions, solver, output.
+
+A :class:`Scenario` is a frozen tree of small dataclasses whose defaults are the hip stance of
+the paper (Moshfeghifar et al. 2021): bone and cartilage linear-ish elastic, bone-cartilage tied,
+cartilage-cartilage frictionless sliding with augmented Lagrangian, distal femur fixed, the
+pelvis pushed 1 mm toward the femur, quasi-static. Every value can be loaded from a TOML file
+(:func:`load_scenario`; the shipped default is ``templates/hip_stance.toml``) and the scenario
+actually used is written back with :func:`write_scenario` next to the model.
+
+TOML layout (every table and key optional; unknown keys are an error)::
+
+    name = "hip_stance"
+    [materials]   model, bone_E, bone_v, cartilage_E, cartilage_v, density
+    [tied]        type, laugon, penalty, auto_penalty, tolerance, search_tolerance, search_radius,
+                  minaug, maxaug
+    [sliding]     type, laugon, penalty, auto_penalty, tolerance, gaptol, search_tolerance,
+                  search_radius, two_pass, primary, minaug, maxaug
+    [load]        displacement, direction
+    [control]     time_steps, dtmin, dtmax, max_retries, opt_iter, plot_level
+    [solver]      symmetric_stiffness, qn_method, max_ups, max_refs, dtol, etol, rtol, lstol,
+                  min_residual, diverge_reform, reform_each_time_step
+    [output]      plot_compression
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .._atomic import write_text_atomic
+from ..errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "Materials",
+    "TiedContact",
+    "SlidingContact",
+    "Load",
+    "Control",
+    "Solver",
+    "Output",
+    "Scenario",
+    "MATERIAL_MODELS",
+    "TIED_TYPES",
+    "SLIDING_TYPES",
+    "normalize_material_model",
+    "load_scenario",
+    "default_scenario",
+    "scenario_from_dict",
+    "scenario_to_dict",
+    "scenario_to_toml",
+    "write_scenario",
+]
+
+#: FEBio material type names we support, with the spellings accepted for them.
+MATERIAL_MODELS = {
+    "neo-Hookean": ("neo-hookean", "neohookean", "neo hookean", "neo_hookean"),
+    "isotropic elastic": ("isotropic elastic", "isotropic-elastic", "isotropic_elastic",
+                          "isotropicelastic", "linear elastic", "stvk"),
+}
+TIED_TYPES = ("tied-elastic", "tied-facet-on-facet")
+SLIDING_TYPES = ("sliding-elastic", "sliding-facet-on-facet")
+LAUGON = ("PENALTY", "AUGLAG")
+MATRIX_FORMATS = ("symmetric", "non-symmetric")
+QN_METHODS = ("BFGS", "Broyden", "full Newton")
+PLOT_LEVELS = ("PLOT_MAJOR_ITRS", "PLOT_MINOR_ITRS", "PLOT_MUST_POINTS", "PLOT_FINAL",
+               "PLOT_STEP_FINAL", "PLOT_AUGMENTATIONS", "PLOT_NEVER")
+PRIMARY_CHOICES = ("auto", "femur_cart", "pelvis_cart")
+
+
+def normalize_material_model(name: str) -> str:
+    """Return FEBio's material type name for a user spelling (``"neo-hookean"`` -> ``"neo-Hookean"``).
+
+    Raises
+    ------
+    InputError
+        When the name is none of :data:`MATERIAL_MODELS`.
+    """
+    key = str(name).strip().lower()
+    for febio_name, spellings in MATERIAL_MODELS.items():
+        if key == febio_name.lower() or key in spellings:
+            return febio_name
+    raise InputError(f"unknown material model {name!r}: use one of "
+                     f"{', '.join(MATERIAL_MODELS)}")
+
+
+def _check_choice(owner: str, key: str, value: Any, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise InputError(f"scenario [{owner}] {key} = {value!r}: must be one of "
+                         f"{', '.join(repr(c) for c in choices)}")
+
+
+def _check_positive(owner: str, key: str, value: float, allow_zero: bool = False) -> None:
+    ok = value >= 0 if allow_zero else value > 0
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
+        rel = ">= 0" if allow_zero else "> 0"
+        raise InputError(f"scenario [{owner}] {key} = {value!r}: must be a finite number {rel}")
+
+
+@dataclass(frozen=True)
+class Materials:
+    """Isotropic materials of bone and cartilage (E in MPa).
+
+    ``model`` is FEBio's material type, ``"neo-Hookean"`` (default) or ``"isotropic elastic"``.
+    FEBio's ``isotropic elastic`` is not small-strain linear elasticity but St Venant-Kirchhoff
+    (linear stress-strain in Green-Lagrange strain / PK2 stress). Its stress-stretch curve
+    softens in compression and reaches a limit point near 42 % uniaxial compression, so under the
+    1 mm push on 1.5-3 mm of cartilage the Newton iterations stall (on the test blocks it fails
+    near a 0.6 mm push). The compressible ``neo-Hookean`` with the same E and v has the same
+    small-strain response (Lamé constants from E, v), stiffens in compression and goes further;
+    it is the default. The paper used linear elasticity; both agree at small strain.
+    """
+
+    model: str = "neo-Hookean"
+    bone_E: float = 17000.0
+    bone_v: float = 0.3
+    cartilage_E: float = 12.0
+    cartilage_v: float = 0.45
+    density: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "model", normalize_material_model(self.model))
+        for key in ("bone_E", "cartilage_E", "density"):
+            _check_positive("materials", key, getattr(self, key))
+        for key in ("bone_v", "cartilage_v"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and -1.0 < v < 0.5):
+                raise InputError(f"scenario [materials] {key} = {v!r}: Poisson's ratio must lie "
+                                 "in (-1, 0.5)")
+
+
+@dataclass(frozen=True)
+class TiedContact:
+    """Bone-cartilage tie, one per side (femur and pelvis).
+
+    Primary is the cartilage ``base`` and secondary the bone ``footprint``: the cartilage is the
+    finer mesh (FEBio enforces the constraint at the primary's integration points, so the finer
+    side must be primary or its nodes float between coarse facets), and ``auto_penalty`` then
+    scales the penalty with the cartilage modulus (about E/h); taken from the bone side it would
+    be 1400 times larger and ruin the conditioning. ``penalty`` is that scale factor: 5 makes
+    the tie five times stiffer than the cartilage element under it, so the tie slip is a small
+    fraction of the cartilage strain, and ``AUGLAG`` with ``tolerance`` 0.1 (relative change of
+    the multiplier norm) removes what is left. ``search_tolerance`` becomes ``search_tol`` for
+    ``tied-elastic`` and ``search_tolerance`` for ``tied-facet-on-facet`` (which rejects
+    ``search_tol``). ``search_radius`` (mm, tied-elastic only) 1 mm: base and footprint
+    coincide, so any projection within 1 mm is found while a point is never tied across the
+    joint.
+
+    ``tied-facet-on-facet`` has no ``auto_penalty`` of its own (its ``penalty`` is absolute, in
+    N/mm^3): with ``auto_penalty`` true the writer computes FEBio's auto penalty itself (the
+    median over the primary facets of M A / V, M the P-wave modulus of the cartilage, A the
+    facet area, V the volume of the element under it) and writes ``penalty`` times that.
+    """
+
+    type: str = "tied-elastic"
+    laugon: str = "AUGLAG"
+    penalty: float = 5.0
+    auto_penalty: bool = True
+    tolerance: float = 0.1
+    search_tolerance: float = 0.01
+    search_radius: float = 1.0
+    minaug: int = 0
+    maxaug: int = 10
+
+    def __post_init__(self) -> None:
+        _check_choice("tied", "type", self.type, TIED_TYPES)
+        _check_choice("tied", "laugon", self.laugon, LAUGON)
+        _check_positive("tied", "penalty", self.penalty)
+        _check_positive("tied", "tolerance", self.tolerance, allow_zero=True)
+        _check_positive("tied", "search_tolerance", self.search_tolerance)
+        _check_positive("tied", "search_radius", self.search_radius)
+        if not 0 <= self.minaug <= self.maxaug:
+            raise InputError(f"scenario [tied] minaug = {self.minaug}, maxaug = {self.maxaug}: "
+                             "need 0 <= minaug <= maxaug")
+
+
+@dataclass(frozen=True)
+class SlidingContact:
+    """Cartilage-cartilage contact: frictionless, augmented Lagrangian.
+
+    ``penalty`` is the ``auto_penalty`` scale factor. FEBio's auto penalty of a facet is the
+    normal modulus of the element under it over its thickness (M A / V, about 45 MPa / 0.3 mm =
+    150-450 N/mm^3 for hip cartilage meshes); a factor of 5 lets a 5 MPa joint pressure
+    penetrate about 0.002-0.007 mm before augmentation (0.2-0.7 % of the 1 mm cartilage), while
+    keeping the contact stiffness within an order of magnitude of the element stiffness (higher
+    factors slow or break Newton convergence). ``AUGLAG`` with ``tolerance`` 0.2 (relative
+    multiplier change) then tightens it; ``gaptol`` 0 (off) leaves the convergence test to the
+    multipliers. ``search_radius`` 1 mm (absolute, mm): larger than the penetration and the
+    approach per time step (<= 0.05 mm with the default ``dtmax``), smaller than the cartilage
+    thickness so a node never projects onto the far side of the other cartilage.
+
+    ``primary`` is ``"auto"`` (default), ``"femur_cart"`` or ``"pelvis_cart"``. Auto takes the
+    articulating surface with the smaller area, the acetabular (pelvic) one in a hip (about 3100
+    against 5900 mm^2): FEBio enforces contact at the primary's integration points and projects
+    them onto the secondary, so the primary should be the surface that lies entirely over the
+    other; the larger femoral surface, much of it out of contact, is the better secondary.
+    ``two_pass`` (default off) enforces both ways and is the unbiased choice, at twice the cost
+    and with more risk of over-constraint; with one pass only the primary carries contact
+    pressure and area in the logfiles.
+    """
+
+    type: str = "sliding-elastic"
+    laugon: str = "AUGLAG"
+    penalty: float = 5.0
+    auto_penalty: bool = True
+    tolerance: float = 0.2
+    gaptol: float = 0.0
+    search_tolerance: float = 0.01
+    search_radius: float = 1.0
+    two_pass: bool = False
+    primary: str = "auto"
+    minaug: int = 0
+    maxaug: int = 10
+
+    def __post_init__(self) -> None:
+        _check_choice("sliding", "type", self.type, SLIDING_TYPES)
+        _check_choice("sliding", "laugon", self.laugon, LAUGON)
+        _check_choice("sliding", "primary", self.primary, PRIMARY_CHOICES)
+        _check_positive("sliding", "penalty", self.penalty)
+        _check_positive("sliding", "tolerance", self.tolerance, allow_zero=True)
+        _check_positive("sliding", "gaptol", self.gaptol, allow_zero=True)
+        _check_positive("sliding", "search_tolerance", self.search_tolerance)
+        _check_positive("sliding", "search_radius", self.search_radius)
+        if not 0 <= self.minaug <= self.maxaug:
+            raise InputError(f"scenario [sliding] minaug = {self.minaug}, maxaug = "
+                             f"{self.maxaug}: need 0 <= minaug <= maxaug")
+
+
+@dataclass(frozen=True)
+class Load:
+    """The pelvis ``load`` nodes move ``displacement`` mm along ``direction`` (made unit).
+
+    The default, 1 mm along -z, is the paper's pseudo-stance; all three components are
+    prescribed (zero ones too), so the pelvis does not drift sideways, and the distal femur
+    ``fixed`` nodes get a prescribed displacement of 0 on x, y and z so that FEBio reports their
+    reaction forces (it leaves ``Rx;Ry;Rz`` at 0 on ``zero displacement`` nodes).
+    """
+
+    displacement: float = 1.0
+    direction: tuple[float, float, float] = (0.0, 0.0, -1.0)
+
+    def __post_init__(self) -> None:
+        _check_positive("load", "displacement", self.displacement, allow_zero=True)
+        try:
+            d = tuple(float(x) for x in self.direction)
+        except (TypeError, ValueError):
+            raise InputError(f"scenario [load] direction = {self.direction!r}: need three "
+                             "numbers") from None
+        if len(d) != 3 or not all(math.isfinite(x) for x in d):
+            raise InputError(f"scenario [load] direction = {self.direction!r}: need three "
+                             "finite numbers")
+        if math.hypot(*d) < 1e-12:
+            raise InputError("scenario [load] direction is the zero vector")
+        object.__setattr__(self, "direction", d)
+
+    @property
+    def unit_direction(self) -> tuple[float, float, float]:
+        """The direction scaled to length 1."""
+        n = math.hypot(*self.direction)
+        return (self.direction[0] / n, self.direction[1] / n, self.direction[2] / n)
+
+    @property
+    def vector(self) -> tuple[float, float, float]:
+        """The prescribed displacement vector in mm (components rounded to 1e-15 of zero)."""
+        u = self.unit_direction
+        return tuple(0.0 if abs(c) < 1e-15 else c * self.displacement for c in u)
+
+
+@dataclass(frozen=True)
+class Control:
+    """Static analysis from time 0 to 1 in ``time_steps`` steps with automatic time stepping.
+
+    20 steps (0.05 mm of push per step at 1 mm), ``dtmax`` equal to the initial step so a step
+    never covers more than 5 % of the load (contact status changes stay small), ``dtmin`` 1e-4
+    so the stepper can cut back 9 times on a hard step, ``max_retries`` 10 and ``opt_iter`` 15
+    (full-Newton iteration counts with contact are typically 5-15).
+    """
+
+    time_steps: int = 20
+    dtmin: float = 1e-4
+    dtmax: float = 0.05
+    max_retries: int = 10
+    opt_iter: int = 15
+    plot_level: str = "PLOT_MAJOR_ITRS"
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.time_steps, int) and self.time_steps >= 1):
+            raise InputError(f"scenario [control] time_steps = {self.time_steps!r}: need an "
+                             "integer >= 1")
+        _check_positive("control", "dtmin", self.dtmin)
+        _check_positive("control", "dtmax", self.dtmax)
+        if self.dtmin > self.dtmax:
+            raise InputError(f"scenario [control] dtmin = {self.dtmin} > dtmax = {self.dtmax}")
+        if self.dtmin > self.step_size:
+            raise InputError(f"scenario [control] dtmin = {self.dtmin} exceeds the step size "
+                             f"1/time_steps = {self.step_size}")
+        for key in ("max_retries", "opt_iter"):
+            v = getattr(self, key)
+            if not (isinstance(v, int) and v >= 0):
+                raise InputError(f"scenario [control] {key} = {v!r}: need an integer >= 0")
+        _check_choice("control", "plot_level", self.plot_level, PLOT_LEVELS)
+
+    @property
+    def step_size(self) -> float:
+        """Initial time step: the analysis runs from 0 to 1."""
+        return 1.0 / self.time_steps
+
+
+@dataclass(frozen=True)
+class Solver:
+    """FEBio ``solid`` solver settings.
+
+    ``symmetric_stiffness`` ``"symmetric"`` (default) works with every linear solver: FEBio's
+    built-in skyline solver cannot factor a non-symmetric matrix, and the 1 mm neo-Hookean block
+    model converged with it. With Pardiso, ``"non-symmetric"`` keeps the full sliding-elastic
+    tangent (FEBio warns that sliding-elastic runs better so); the contacts' own
+    ``symmetric_stiffness`` flag follows this choice. ``qn_method`` BFGS with ``max_ups`` 0 is a
+    full Newton method (a fresh stiffness every iteration), the robust choice with contact;
+    ``max_refs`` 25 allows that many reformations per step; ``diverge_reform`` and
+    ``reform_each_time_step`` on; ``lstol`` 0.9 line search; convergence on displacement
+    (``dtol`` 1e-3) and energy (``etol`` 1e-2), residual test off (``rtol`` 0) because the
+    contact penalty forces make it noisy.
+    """
+
+    symmetric_stiffness: str = "symmetric"
+    qn_method: str = "BFGS"
+    max_ups: int = 0
+    max_refs: int = 25
+    dtol: float = 0.001
+    etol: float = 0.01
+    rtol: float = 0.0
+    lstol: float = 0.9
+    min_residual: float = 1e-20
+    diverge_reform: bool = True
+    reform_each_time_step: bool = True
+
+    def __post_init__(self) -> None:
+        _check_choice("solver", "symmetric_stiffness", self.symmetric_stiffness, MATRIX_FORMATS)
+        _check_choice("solver", "qn_method", self.qn_method, QN_METHODS)
+        for key in ("max_ups", "max_refs"):
+            v = getattr(self, key)
+            if not (isinstance(v, int) and v >= 0):
+                raise InputError(f"scenario [solver] {key} = {v!r}: need an integer >= 0")
+        for key in ("dtol", "etol", "rtol", "lstol", "min_residual"):
+            _check_positive("solver", key, getattr(self, key), allow_zero=True)
+
+
+@dataclass(frozen=True)
+class Output:
+    """Plot file options (the logfiles are fixed: stress, contact, reaction)."""
+
+    plot_compression: bool = False
+
+
+_SECTIONS: dict[str, type] = {
+    "materials": Materials,
+    "tied": TiedContact,
+    "sliding": SlidingContact,
+    "load": Load,
+    "control": Control,
+    "solver": Solver,
+    "output": Output,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete hip load case; the defaults are the paper's stance (see module docstring).
+
+    Examples
+    --------
+    >>> s = Scenario()
+    >>> s.materials.model, s.load.vector
+    ('neo-Hookean', (0.0, 0.0, -1.0))
+    >>> import dataclasses
+    >>> s2 = dataclasses.replace(s, load=Load(displacement=0.5))
+    >>> s2.load.vector
+    (0.0, 0.0, -0.5)
+    """
+
+    name: str = "hip_stance"
+    materials: Materials = field(default_factory=Materials)
+    tied: TiedContact = field(default_factory=TiedContact)
+    sliding: SlidingContact = field(default_factory=SlidingContact)
+    load: Load = field(default_factory=Load)
+    control: Control = field(default_factory=Control)
+    solver: Solver = field(default_factory=Solver)
+    output: Output = field(default_factory=Output)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise InputError("scenario name must be a non-empty string")
+        for key, cls in _SECTIONS.items():
+            if not isinstance(getattr(self, key), cls):
+                raise InputError(f"scenario {key} must be a {cls.__name__}")
+
+    def replace(self, **changes: Any) -> Scenario:
+        """Return a copy with top-level fields replaced (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+
+# ---------------------------------------------------------------------------- loading
+def _coerce(owner: str, f: dataclasses.Field, value: Any) -> Any:
+    default = f.default if f.default is not dataclasses.MISSING else None
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need true or false")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need an integer")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need a number")
+        return float(value)
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need a list")
+        return tuple(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need a string")
+    return value
+
+
+def _section_from_dict(owner: str, cls: type, table: Any) -> Any:
+    if not isinstance(table, dict):
+        raise InputError(f"scenario [{owner}] must be a table")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise InputError(f"scenario [{owner}]: unknown key(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(known)}")
+    kwargs = {k: _coerce(owner, known[k], v) for k, v in table.items()}
+    return cls(**kwargs)
+
+
+def scenario_from_dict(data: dict[str, Any], base: Scenario | None = None) -> Scenario:
+    """Build a scenario from a nested dict (the TOML layout); missing values come from ``base``.
+
+    Raises
+    ------
+    InputError
+        On unknown tables or keys, wrong types or values out of range.
+    """
+    base = base or Scenario()
+    unknown = sorted(set(data) - set(_SECTIONS) - {"name"})
+    if unknown:
+        raise InputError(f"scenario: unknown table(s) or key(s) {', '.join(unknown)}; known: "
+                         f"name, {', '.join(_SECTIONS)}")
+    changes: dict[str, Any] = {}
+    if "name" in data:
+        if not isinstance(data["name"], str):
+            raise InputError(f"scenario name = {data['name']!r}: need a string")
+        changes["name"] = data["name"]
+    for key, cls in _SECTIONS.items():
+        if key in data:
+            merged = dataclasses.asdict(getattr(base, key))
+            if not isinstance(data[key], dict):
+                raise InputError(f"scenario [{key}] must be a table")
+            merged.update(data[key])
+            changes[key] = _section_from_dict(key, cls, merged)
+    return dataclasses.replace(base, **changes)
+
+
+def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The scenario as a nested dict in the TOML layout."""
+    out: dict[str, Any] = {"name": scenario.name}
+    for key in _SECTIONS:
+        out[key] = dataclasses.asdict(getattr(scenario, key))
+    return out
+
+
+def load_scenario(path: str | os.PathLike[str] | None = None) -> Scenario:
+    """Read a scenario TOML file; values it leaves out are the hip-stance defaults.
+
+    Parameters
+    ----------
+    path : path or None
+        A TOML file; None reads the shipped ``hip_stance.toml``.
+
+    Examples
+    --------
+    >>> load_scenario().load.displacement
+    1.0
+    """
+    if path is None:
+        text = resources.files("cargen_fe.templates").joinpath("hip_stance.toml").read_text(
+            encoding="utf-8")
+        where = "hip_stance.toml (shipped)"
+    else:
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"{p}: cannot read the scenario file: {exc.strerror}") from exc
+        where = str(p)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{where}: not valid TOML: {exc}") from exc
+    try:
+        return scenario_from_dict(data)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from exc
+
+
+def default_scenario() -> Scenario:
+    """The hip stance: the dataclass defaults (equal to the shipped ``hip_stance.toml``)."""
+    return Scenario()
+
+
+# ---------------------------------------------------------------------------- writing
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        r = repr(v)
+        return r if ("." in r or "e" in r or "n" in r) else r + ".0"
+    if isinstance(v, str):
+        esc = v.replace("\\", "\\\\").replace('"', '\\"')
+        return f'"{esc}"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """The scenario as TOML text that :func:`load_scenario` reads back to an equal scenario."""
+    d = scenario_to_dict(scenario)
+    lines = ["# cargen-fe scenario (units mm, N, MPa); written by cargen_fe.febio.scenario",
+             f"name = {_toml_value(d['name'])}"]
+    for key in _SECTIONS:
+        lines.append("")
+        lines.append(f"[{key}]")
+        for k, v in d[key].items():
+            lines.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
+    """Write the scenario as TOML (atomically) and return the path."""
+    return write_text_atomic(path, scenario_to_toml(scenario))

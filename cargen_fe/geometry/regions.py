@@ -1,0 +1,138 @@
+"""Face regions on a surface, as boolean masks: boundary, trimming in mm, ears, components,
+growth.
+
+A *region* is a ``(m,) bool`` mask over ``surface.faces``. All widths are in millimetres and
+measured along the surface (Dijkstra over mesh edges), so they mean the same on a fine and a
+coarse mesh of the same bone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from ..surface import Surface
+
+__all__ = [
+    "region_edge_counts",
+    "boundary_vertices",
+    "region_vertices",
+    "trim",
+    "remove_ears",
+    "largest_component",
+    "grow",
+    "distance_from_boundary",
+]
+
+
+def region_edge_counts(surface: Surface, mask: np.ndarray) -> np.ndarray:
+    """(e,) int: how many region faces use each unique edge of the surface."""
+    _, inv, _ = surface._edge_map
+    w = np.tile(mask.astype(np.int64), 3)
+    return np.bincount(inv, weights=w, minlength=len(surface.edges)).astype(np.int64)
+
+
+def boundary_vertices(surface: Surface, mask: np.ndarray) -> np.ndarray:
+    """(b,) int: vertices on the region's boundary (edges used by exactly one region face)."""
+    cnt = region_edge_counts(surface, mask)
+    e = surface.edges[cnt == 1]
+    return np.unique(e)
+
+
+def region_vertices(surface: Surface, mask: np.ndarray) -> np.ndarray:
+    """(p,) int: sorted vertices used by the region's faces."""
+    return np.unique(surface.faces[mask])
+
+
+def distance_from_boundary(surface: Surface, mask: np.ndarray, limit: float = np.inf
+                           ) -> np.ndarray:
+    """Geodesic (edge-path) distance of every vertex from the region boundary, in mm.
+
+    Returns
+    -------
+    dist : (n,) float
+        ``inf`` for vertices outside the region or farther than ``limit``.
+    """
+    n = surface.n_points
+    verts = region_vertices(surface, mask)
+    src = boundary_vertices(surface, mask)
+    out = np.full(n, np.inf)
+    if len(src) == 0 or len(verts) == 0:
+        return out
+    # restrict the graph to the region's edges
+    cnt = region_edge_counts(surface, mask)
+    e = surface.edges[cnt > 0]
+    w = surface.edge_lengths[cnt > 0]
+    # add a super source joined to all boundary vertices with weight 0 (use tiny weight)
+    s = n
+    rows = np.r_[e[:, 0], e[:, 1], np.full(len(src), s)]
+    cols = np.r_[e[:, 1], e[:, 0], src]
+    data = np.r_[w, w, np.full(len(src), 1e-300)]
+    g = sp.csr_matrix((data, (rows, cols)), shape=(n + 1, n + 1))
+    d = dijkstra(g, directed=True, indices=s, limit=limit)
+    out[:] = d[:n]
+    out[src] = 0.0
+    return out
+
+
+def trim(surface: Surface, mask: np.ndarray, width: float) -> np.ndarray:
+    """Remove the band of faces within ``width`` mm (along the surface) of the boundary.
+
+    A face is removed when any of its vertices lies closer than ``width`` to the region
+    boundary. ``width = 0`` removes nothing; a tiny positive width removes the faces that
+    touch the boundary (one "layer").
+    """
+    if width <= 0 or not mask.any():
+        return mask.copy()
+    d = distance_from_boundary(surface, mask, limit=width * 1.0001)
+    near = d < width
+    return mask & ~near[surface.faces].any(axis=1)
+
+
+def remove_ears(surface: Surface, mask: np.ndarray, max_rounds: int = 1000) -> np.ndarray:
+    """Repeatedly drop region faces with two or three boundary edges ("ears")."""
+    m = mask.copy()
+    _, inv, _ = surface._edge_map
+    nf = surface.n_faces
+    for _ in range(max_rounds):
+        cnt = region_edge_counts(surface, m)
+        b = (cnt[inv] == 1).reshape(3, nf).sum(axis=0)
+        ears = m & (b >= 2)
+        if not ears.any():
+            break
+        m &= ~ears
+    return m
+
+
+def largest_component(surface: Surface, mask: np.ndarray) -> np.ndarray:
+    """Keep the largest (by area) edge-connected component of the region."""
+    idx = np.flatnonzero(mask)
+    if len(idx) == 0:
+        return mask.copy()
+    adj = surface.face_adjacency[idx][:, idx]
+    ncomp, lab = connected_components(adj, directed=False)
+    if ncomp == 1:
+        return mask.copy()
+    area = np.bincount(lab, weights=surface.face_areas[idx], minlength=ncomp)
+    keep = idx[lab == int(np.argmax(area))]
+    out = np.zeros_like(mask)
+    out[keep] = True
+    return out
+
+
+def grow(surface: Surface, mask: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+    """Grow the region across its boundary through ``allowed`` faces until nothing is added.
+
+    Equivalent to repeated one-ring growth: the result is every face of ``mask | allowed``
+    that is edge-connected to ``mask`` through such faces.
+    """
+    cand = mask | allowed
+    idx = np.flatnonzero(cand)
+    adj = surface.face_adjacency[idx][:, idx]
+    _, lab = connected_components(adj, directed=False)
+    seeds = np.unique(lab[mask[idx]])
+    keep = idx[np.isin(lab, seeds)]
+    out = np.zeros_like(mask)
+    out[keep] = True
+    return out

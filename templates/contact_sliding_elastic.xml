@@ -1,0 +1,20 @@
+		<contact name="$name" type="sliding-elastic" surface_pair="$surface_pair">
+			<laugon>$laugon</laugon>
+			<tolerance>$tolerance</tolerance>
+			<gaptol>$gaptol</gaptol>
+			<penalty>$penalty</penalty>
+			<auto_penalty>$auto_penalty</auto_penalty>
+			<update_penalty>0</update_penalty>
+			<two_pass>$two_pass</two_pass>
+			<knmult>0</knmult>
+			<search_tol>$search_tolerance</search_tol>
+			<symmetric_stiffness>$contact_symmetric</symmetric_stiffness>
+			<search_radius>$search_radius</search_radius>
+			<seg_up>0</seg_up>
+			<tension>0</tension>
+			<minaug>$minaug</minaug>
+			<maxaug>$maxaug</maxaug>
+			<node_reloc>0</node_reloc>
+			<fric_coeff>0</fric_coeff>
+			<smooth_aug>0</smooth_aug>
+		</contact>

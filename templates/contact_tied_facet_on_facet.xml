@@ -1,0 +1,9 @@
+		<contact name="$name" type="tied-facet-on-facet" surface_pair="$surface_pair">
+			<laugon>$laugon</laugon>
+			<tolerance>$tolerance</tolerance>
+			<penalty>$penalty</penalty>
+			<minaug>$minaug</minaug>
+			<maxaug>$maxaug</maxaug>
+			<search_tolerance>$search_tolerance</search_tolerance>
+			<gap_offset>0</gap_offset>
+		</contact>

@@ -1,0 +1,29 @@
+	<Control>
+		<analysis>STATIC</analysis>
+		<time_steps>$time_steps</time_steps>
+		<step_size>$step_size</step_size>
+		<plot_zero_state>1</plot_zero_state>
+		<plot_level>$plot_level</plot_level>
+		<output_level>OUTPUT_MAJOR_ITRS</output_level>
+		<time_stepper type="default">
+			<max_retries>$max_retries</max_retries>
+			<opt_iter>$opt_iter</opt_iter>
+			<dtmin>$dtmin</dtmin>
+			<dtmax>$dtmax</dtmax>
+			<aggressiveness>0</aggressiveness>
+			<cutback>0.5</cutback>
+		</time_stepper>
+		<solver type="solid">
+			<symmetric_stiffness>$symmetric_stiffness</symmetric_stiffness>
+			<equation_scheme>staggered</equation_scheme>
+			<max_refs>$max_refs</max_refs>
+			<diverge_reform>$diverge_reform</diverge_reform>
+			<reform_each_time_step>$reform_each_time_step</reform_each_time_step>
+			<dtol>$dtol</dtol>
+			<etol>$etol</etol>
+			<rtol>$rtol</rtol>
+			<lstol>$lstol</lstol>
+			<min_residual>$min_residual</min_residual>
+$qn_method
+		</solver>
+	</Control>

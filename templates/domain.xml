@@ -1,0 +1,1 @@
+		<SolidDomain name="$domain" mat="$material"/>

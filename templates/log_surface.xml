@@ -1,0 +1,1 @@
+			<surface_data data="contact area" file="$file" surface="$surface"/>

@@ -1,0 +1,3 @@
+			<qn_method type="$qn_method">
+				<max_ups>$max_ups</max_ups>
+			</qn_method>
