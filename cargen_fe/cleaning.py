@@ -351,7 +351,7 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
         if c2 and s2.is_closed and s2.is_consistently_oriented:
             pts, f, collapsed = p2, f2, c2
         elif c2:
-            log.info("%s: short-edge collapse would break manifoldness; skipped", name)
+            log.debug("%s: short-edge collapse would break manifoldness; skipped", name)
         f, nflip = _flip_caps(pts, f)
     surf = Surface(pts, f, name)
     if not surf.is_closed:

@@ -145,7 +145,10 @@ def write_surface(path: str | os.PathLike[str], surface: Surface) -> Path:
     import meshio
 
     path = Path(path)
-    mesh = meshio.Mesh(np.asarray(surface.points), [("triangle", np.asarray(surface.faces))])
+    faces = np.asarray(surface.faces)
+    if path.suffix.lower() == ".ply" and (faces.size == 0 or faces.max() < 2**31 - 1):
+        faces = faces.astype(np.int32)  # PLY has no 64-bit integers
+    mesh = meshio.Mesh(np.asarray(surface.points), [("triangle", faces)])
     with atomic_path(path) as tmp:
         kw = {"binary": True} if path.suffix.lower() == ".stl" else {}
         with warnings.catch_warnings():

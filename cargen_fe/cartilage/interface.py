@@ -201,8 +201,8 @@ def resolve_interface(fem: Cartilage, ace: Cartilage, pair: BonePair,
     ta, na = _clip_to_side(ace, pair.to_pelvis, pair.to_femur, s)
     fem = fem.with_thickness(tf)
     ace = ace.with_thickness(ta)
-    step_f = np.full(len(tf), 0.01)
-    step_a = np.full(len(ta), 0.01)
+    step_f = np.full(len(tf), 0.005)
+    step_a = np.full(len(ta), 0.005)
     rounds = 0
     with_bones = False  # the split surface keeps tops out of the opposite bone: check at the end
     while True:
@@ -222,7 +222,7 @@ def resolve_interface(fem: Cartilage, ace: Cartilage, pair: BonePair,
         for c, ids, step in ((fem, v["femoral"], step_f), (ace, v["acetabular"], step_a)):
             t = c.thickness.copy()
             t[ids] = np.maximum(t[ids] - step[ids], MIN_THICKNESS)
-            step[ids] *= 2.0
+            step[ids] *= 1.5
             if c is fem:
                 fem = fem.with_thickness(t)
             else:

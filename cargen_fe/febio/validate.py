@@ -506,8 +506,6 @@ def _nodes(c: _Checker, el, node_set_names: dict[str, int]) -> None:
             c.add(f"Nodes name {name!r} repeats a node set name", el, "set-name")
         node_set_names.setdefault(name, el.sourceline)
         c.node_sets[name] = ids
-    if len(c.node_ids) > 1 and not bad.size:
-        pass
 
 
 def _elements(c: _Checker, el) -> None:

@@ -1,0 +1,534 @@
+"""Write a hip model (four Parts + a Scenario) as an FEBio 4.0 ``.feb`` file.
+
+The rule-heavy sections (Control, Material, Contact, Boundary, LoadData, Output) come from the
+XML templates shipped in ``cargen_fe.templates`` (the repository's ``templates/``), filled from
+the :class:`~cargen_fe.febio.scenario.Scenario`; the big arrays (nodes, elements, surfaces,
+node sets) are formatted in bulk from numpy, one ``%``-format call per block, floats as
+``%.17g`` so reading the file back gives the input coordinates exactly.
+
+Names in the file: each part is a ``Nodes`` block and an ``Elements`` block (a domain) named
+after the part; surfaces are ``<part>_<surface>`` (``femur_cart_top``), node sets
+``<part>_<set>`` (``femur_bone_fixed``); materials ``bone`` and ``cartilage`` (the roles);
+surface pairs and contacts ``femur_tie``, ``pelvis_tie`` and ``joint``.
+
+The file is written to a temporary file beside the target, validated (schema + semantic rules,
+:func:`cargen_fe.febio.validate.validate_feb`) and only then renamed into place.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import string
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .._atomic import atomic_path
+from ..errors import InputError, ValidationError
+from ..part import Part
+from .scenario import Scenario
+from .validate import Problem, errors_of, format_problems, validate_feb
+
+__all__ = ["write_feb", "FebWriteResult", "HIP_PARTS", "REQUIRED_SURFACES",
+           "REQUIRED_NODE_SETS", "logfile_names", "sliding_pair", "check_hip_parts",
+           "render_template", "blocks_parts"]
+
+log = logging.getLogger(__name__)
+
+#: The four parts of a hip model, in the order they are written.
+HIP_PARTS = ("femur_bone", "femur_cart", "pelvis_cart", "pelvis_bone")
+#: Surfaces each hip part must have.
+REQUIRED_SURFACES = {"femur_bone": ("footprint",), "femur_cart": ("base", "top"),
+                     "pelvis_cart": ("base", "top"), "pelvis_bone": ("footprint",)}
+#: Node sets the boundary conditions use.
+REQUIRED_NODE_SETS = {"femur_bone": ("fixed",), "pelvis_bone": ("load",)}
+#: Expected material role of each hip part.
+HIP_ROLES = {"femur_bone": "bone", "femur_cart": "cartilage", "pelvis_cart": "cartilage",
+             "pelvis_bone": "bone"}
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
+_FLOAT = "%.17g"
+_ROW_NODE = '\t\t\t<node id="%d">' + ",".join([_FLOAT] * 3) + "</node>\n"
+
+
+@dataclass(frozen=True)
+class FebWriteResult:
+    """What :func:`write_feb` wrote.
+
+    Attributes
+    ----------
+    path : Path
+        The ``.feb`` file.
+    model : str
+        Model name (the file stem); logfile names start with it.
+    logfiles : dict of str to str
+        What each logfile FEBio will write holds -> file name (relative to the ``.feb``).
+    n_nodes, n_elements : int
+    sliding_primary, sliding_secondary : str
+        The articulating surfaces chosen as primary and secondary of the sliding contact.
+    warnings : list of Problem
+        Validator warnings on the written file.
+    seconds : float
+        Time to format, write and validate.
+    """
+
+    path: Path
+    model: str
+    logfiles: dict[str, str]
+    n_nodes: int
+    n_elements: int
+    sliding_primary: str
+    sliding_secondary: str
+    warnings: list[Problem] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+# ---------------------------------------------------------------------------- templates
+@lru_cache(maxsize=None)
+def _template(name: str) -> string.Template:
+    text = resources.files("cargen_fe.templates").joinpath(name).read_text(encoding="utf-8")
+    return string.Template(text)
+
+
+def render_template(template: str, /, **values: object) -> str:
+    """Fill the template file ``template`` (e.g. ``"control.xml"``) with ``values``.
+
+    Raises
+    ------
+    KeyError
+        When the template uses a placeholder not given (a bug, not a user error).
+    """
+    return _template(template).substitute({k: _fmt(v) for k, v in values.items()})
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return repr(v) if v != int(v) or abs(v) >= 1e16 else repr(v).removesuffix(".0")
+    return str(v)
+
+
+# ---------------------------------------------------------------------------- checks
+def check_hip_parts(parts: Sequence[Part]) -> dict[str, Part]:
+    """Check that ``parts`` are the four hip parts with their surfaces and node sets.
+
+    Returns
+    -------
+    dict of str to Part
+        By name, in :data:`HIP_PARTS` order.
+
+    Raises
+    ------
+    InputError
+        Naming the missing or wrong part, surface or node set.
+    """
+    by_name: dict[str, Part] = {}
+    for p in parts:
+        if not isinstance(p, Part):
+            raise InputError(f"write_feb: expected Part objects, got {type(p).__name__}")
+        if p.name in by_name:
+            raise InputError(f"write_feb: two parts are named {p.name!r}")
+        by_name[p.name] = p
+    missing = [n for n in HIP_PARTS if n not in by_name]
+    extra = [n for n in by_name if n not in HIP_PARTS]
+    if missing or extra:
+        raise InputError(f"write_feb: need the parts {', '.join(HIP_PARTS)}; "
+                         + (f"missing {', '.join(missing)}" if missing else "")
+                         + ("; " if missing and extra else "")
+                         + (f"unexpected {', '.join(extra)}" if extra else ""))
+    for name in HIP_PARTS:
+        p = by_name[name]
+        if p.role != HIP_ROLES[name]:
+            raise InputError(f"part {name}: role is {p.role!r}, expected {HIP_ROLES[name]!r}")
+        if p.cell_type not in ("tet4", "penta6", "hex8"):
+            raise InputError(f"part {name}: cell type {p.cell_type!r} not supported")
+        if p.n_points == 0 or p.n_cells == 0:
+            raise InputError(f"part {name}: has {p.n_points} points and {p.n_cells} cells; "
+                             "need at least one of each")
+        if not np.isfinite(p.points).all():
+            bad = int(np.flatnonzero(~np.isfinite(p.points).all(axis=1))[0])
+            raise InputError(f"part {name}: point {bad} has a non-finite coordinate")
+        for s in REQUIRED_SURFACES[name]:
+            if s not in p.surfaces:
+                raise InputError(f"part {name}: no surface {s!r} (has "
+                                 f"{', '.join(p.surfaces) or 'none'})")
+            if not len(p.surfaces[s]):
+                raise InputError(f"part {name}: surface {s!r} is empty")
+        for s in REQUIRED_NODE_SETS.get(name, ()):
+            if s not in p.node_sets:
+                raise InputError(f"part {name}: no node set {s!r} (has "
+                                 f"{', '.join(p.node_sets) or 'none'})")
+            if not len(p.node_sets[s]):
+                raise InputError(f"part {name}: node set {s!r} is empty")
+        for key in (*p.surfaces, *p.node_sets):
+            if not _NAME.match(f"{name}_{key}"):
+                raise InputError(f"part {name}: name {key!r} cannot be used in the .feb (use "
+                                 "letters, digits, _ . -)")
+    return {n: by_name[n] for n in HIP_PARTS}
+
+
+def _area(part: Part, surface: str) -> float:
+    p, f = part.points, part.surfaces[surface]
+    return float(0.5 * np.linalg.norm(np.cross(p[f[:, 1]] - p[f[:, 0]],
+                                               p[f[:, 2]] - p[f[:, 0]]), axis=1).sum())
+
+
+def sliding_pair(parts: dict[str, Part], scenario: Scenario) -> tuple[str, str]:
+    """The (primary, secondary) cartilage parts of the sliding contact.
+
+    ``scenario.sliding.primary == "auto"`` takes the articulating (``top``) surface of smaller
+    area as primary (ties go to the pelvic cartilage); see
+    :class:`~cargen_fe.febio.scenario.SlidingContact`.
+    """
+    choice = scenario.sliding.primary
+    if choice == "auto":
+        af = _area(parts["femur_cart"], "top")
+        ap = _area(parts["pelvis_cart"], "top")
+        choice = "femur_cart" if af < ap else "pelvis_cart"
+    other = "pelvis_cart" if choice == "femur_cart" else "femur_cart"
+    return choice, other
+
+
+def logfile_names(model: str) -> dict[str, str]:
+    """Logfile names FEBio writes for a model named ``model`` (keys describe the content)."""
+    out = {}
+    for dom in ("femur_cart", "pelvis_cart"):
+        out[f"stress {dom}"] = f"{model}_stress_{dom}.txt"
+    for dom in ("femur_cart", "pelvis_cart"):
+        out[f"contact pressure {dom}_top"] = f"{model}_cpress_{dom}_top.txt"
+        out[f"contact area {dom}_top"] = f"{model}_carea_{dom}_top.txt"
+    out["reaction femur_bone_fixed"] = f"{model}_reaction.txt"
+    return out
+
+
+# ---------------------------------------------------------------------------- bulk blocks
+def _nodes_block(name: str, first_id: int, points: np.ndarray) -> str:
+    n = len(points)
+    arr = np.empty((n, 4), dtype=np.float64)
+    arr[:, 0] = np.arange(first_id, first_id + n)
+    arr[:, 1:] = points
+    body = (_ROW_NODE * n) % tuple(arr.ravel().tolist())
+    return f'\t\t<Nodes name="{name}">\n{body}\t\t</Nodes>\n'
+
+
+def _elements_block(name: str, cell_type: str, first_id: int, cells_global: np.ndarray) -> str:
+    k, c = cells_global.shape
+    arr = np.empty((k, c + 1), dtype=np.int64)
+    arr[:, 0] = np.arange(first_id, first_id + k)
+    arr[:, 1:] = cells_global
+    row = '\t\t\t<elem id="%d">' + ",".join(["%d"] * c) + "</elem>\n"
+    body = (row * k) % tuple(arr.ravel().tolist())
+    return f'\t\t<Elements type="{cell_type}" name="{name}">\n{body}\t\t</Elements>\n'
+
+
+def _surface_block(name: str, tris_global: np.ndarray) -> str:
+    m = len(tris_global)
+    arr = np.empty((m, 4), dtype=np.int64)
+    arr[:, 0] = np.arange(1, m + 1)
+    arr[:, 1:] = tris_global
+    body = ('\t\t\t<tri3 id="%d">%d,%d,%d</tri3>\n' * m) % tuple(arr.ravel().tolist())
+    return f'\t\t<Surface name="{name}">\n{body}\t\t</Surface>\n'
+
+
+def _node_set_block(name: str, ids_global: np.ndarray) -> str:
+    q = len(ids_global)
+    text = ("%d," * q)[:-1] % tuple(ids_global.tolist()) if q else ""
+    return f'\t\t<NodeSet name="{name}">{text}</NodeSet>\n'
+
+
+def _mesh_chunks(parts: dict[str, Part], pairs: list[tuple[str, str, str]]):
+    """Yield the Mesh section in pieces (nodes, elements, sets, surfaces, surface pairs)."""
+    yield "\t<Mesh>\n"
+    offsets: dict[str, int] = {}
+    off = 0
+    for name, p in parts.items():
+        offsets[name] = off
+        yield _nodes_block(name, off + 1, p.points)
+        off += p.n_points
+    eid = 1
+    for name, p in parts.items():
+        yield _elements_block(name, p.cell_type, eid, p.cells + (offsets[name] + 1))
+        eid += p.n_cells
+    for name, p in parts.items():
+        for s, ids in p.node_sets.items():
+            yield _node_set_block(f"{name}_{s}", ids + (offsets[name] + 1))
+    for name, p in parts.items():
+        for s, tris in p.surfaces.items():
+            yield _surface_block(f"{name}_{s}", tris + (offsets[name] + 1))
+    for pair, primary, secondary in pairs:
+        yield (f'\t\t<SurfacePair name="{pair}">\n\t\t\t<primary>{primary}</primary>\n'
+               f'\t\t\t<secondary>{secondary}</secondary>\n\t\t</SurfacePair>\n')
+    yield "\t</Mesh>\n"
+
+
+# ---------------------------------------------------------------------------- sections
+def _control(s: Scenario) -> str:
+    sv = s.solver
+    if sv.qn_method == "full Newton":
+        qn = '\t\t\t<qn_method type="full Newton"/>'
+    else:
+        qn = render_template("qn_method.xml", qn_method=sv.qn_method,
+                             max_ups=sv.max_ups).rstrip("\n")
+    return render_template(
+        "control.xml", time_steps=s.control.time_steps, step_size=s.control.step_size,
+        plot_level=s.control.plot_level, max_retries=s.control.max_retries,
+        opt_iter=s.control.opt_iter, dtmin=s.control.dtmin, dtmax=s.control.dtmax,
+        symmetric_stiffness=sv.symmetric_stiffness, max_refs=sv.max_refs,
+        diverge_reform=sv.diverge_reform, reform_each_time_step=sv.reform_each_time_step,
+        dtol=sv.dtol, etol=sv.etol, rtol=sv.rtol, lstol=sv.lstol, min_residual=sv.min_residual,
+        qn_method=qn).rstrip("\n")
+
+
+def _materials(s: Scenario) -> tuple[str, dict[str, str]]:
+    m = s.materials
+    out, names = [], {}
+    for i, (role, E, v) in enumerate((("bone", m.bone_E, m.bone_v),
+                                      ("cartilage", m.cartilage_E, m.cartilage_v)), start=1):
+        out.append(render_template("material.xml", id=i, name=role, type=m.model,
+                                   density=m.density, E=float(E), v=float(v)))
+        names[role] = role
+    return "".join(out).rstrip("\n"), names
+
+
+def _tied_penalty(part: Part, scenario: Scenario) -> float:
+    """Absolute penalty for tied-facet-on-facet: factor x median FEBio auto penalty."""
+    from .presolve import facet_auto_penalty
+
+    m = scenario.materials
+    eps = facet_auto_penalty(part, part.surfaces["base"], m.cartilage_E, m.cartilage_v)
+    eps = eps[np.isfinite(eps)]
+    if not len(eps):
+        raise InputError(f"part {part.name}: no base facet is a face of its cells; cannot "
+                         "compute the tied-facet-on-facet penalty")
+    return float(scenario.tied.penalty * np.median(eps))
+
+
+def _contacts(parts: dict[str, Part], s: Scenario) -> str:
+    t, sl = s.tied, s.sliding
+    contact_symmetric = s.solver.symmetric_stiffness == "symmetric"
+    out = []
+    for side in ("femur", "pelvis"):
+        pair = f"{side}_tie"
+        if t.type == "tied-elastic":
+            out.append(render_template(
+                "contact_tied_elastic.xml", name=pair, surface_pair=pair, laugon=t.laugon,
+                tolerance=t.tolerance, penalty=t.penalty, auto_penalty=t.auto_penalty,
+                search_tolerance=t.search_tolerance, contact_symmetric=contact_symmetric,
+                search_radius=t.search_radius, minaug=t.minaug, maxaug=t.maxaug))
+        else:
+            pen = (_tied_penalty(parts[f"{side}_cart"], s) if t.auto_penalty
+                   else float(t.penalty))
+            out.append(render_template(
+                "contact_tied_facet_on_facet.xml", name=pair, surface_pair=pair,
+                laugon=t.laugon, tolerance=t.tolerance, penalty=float(f"{pen:.6g}"),
+                minaug=t.minaug, maxaug=t.maxaug, search_tolerance=t.search_tolerance))
+    tmpl = ("contact_sliding_elastic.xml" if sl.type == "sliding-elastic"
+            else "contact_sliding_facet_on_facet.xml")
+    out.append(render_template(
+        tmpl, name="joint", surface_pair="joint", laugon=sl.laugon, tolerance=sl.tolerance,
+        gaptol=sl.gaptol, penalty=sl.penalty, auto_penalty=sl.auto_penalty,
+        two_pass=sl.two_pass, search_tolerance=sl.search_tolerance,
+        contact_symmetric=contact_symmetric, search_radius=sl.search_radius,
+        minaug=sl.minaug, maxaug=sl.maxaug))
+    return "".join(out).rstrip("\n")
+
+
+def _boundary(s: Scenario) -> str:
+    out = []
+    for dof in "xyz":
+        out.append(render_template("bc_prescribed.xml", name=f"femur_fixed_{dof}",
+                                   node_set="femur_bone_fixed", dof=dof, lc=1, value=0))
+    for dof, u in zip("xyz", s.load.vector):
+        out.append(render_template("bc_prescribed.xml", name=f"pelvis_load_{dof}",
+                                   node_set="pelvis_bone_load", dof=dof, lc=1,
+                                   value=float(u)))
+    return "".join(out).rstrip("\n")
+
+
+def _output(model: str, s: Scenario) -> str:
+    logs = []
+    names = logfile_names(model)
+    for dom in ("femur_cart", "pelvis_cart"):
+        logs.append(render_template("log_element.xml", file=names[f"stress {dom}"],
+                                    elem_set=dom))
+    for dom in ("femur_cart", "pelvis_cart"):
+        surf = f"{dom}_top"
+        logs.append(render_template("log_face.xml", file=names[f"contact pressure {surf}"],
+                                    surface=surf))
+        logs.append(render_template("log_surface.xml", file=names[f"contact area {surf}"],
+                                    surface=surf))
+    logs.append(render_template("log_node.xml", file=names["reaction femur_bone_fixed"],
+                                node_set="femur_bone_fixed"))
+    return render_template("output.xml", compression=s.output.plot_compression,
+                           logfiles="".join(logs).rstrip("\n")).rstrip("\n")
+
+
+def _model_name(path: Path) -> str:
+    name = path.stem
+    if not _NAME.match(name):
+        raise InputError(f"{path}: the model name {name!r} (the file stem) is used in logfile "
+                         "names; use letters, digits, _ . -")
+    return name
+
+
+# ---------------------------------------------------------------------------- entry point
+def write_feb(parts: Sequence[Part], scenario: Scenario | None,
+              path: str | os.PathLike[str], *, validate: bool = True) -> FebWriteResult:
+    """Write the hip model as an FEBio 4.0 file, validated, atomically.
+
+    Parameters
+    ----------
+    parts : sequence of Part
+        ``femur_bone``, ``femur_cart``, ``pelvis_cart``, ``pelvis_bone`` with the surfaces
+        ``footprint`` (bones), ``base`` and ``top`` (cartilages) and the node sets ``fixed``
+        (femur bone) and ``load`` (pelvis bone).
+    scenario : Scenario or None
+        The load case; None is the hip-stance default.
+    path : path
+        Target ``.feb``; its stem names the model and the logfiles.
+    validate : bool
+        Validate the written file before renaming it into place (default True; the
+        benchmark switches it off to time the writing alone).
+
+    Returns
+    -------
+    FebWriteResult
+
+    Raises
+    ------
+    InputError
+        Parts missing or malformed.
+    ValidationError
+        The written file breaks a schema or semantic rule (then no file is left at ``path``).
+
+    Examples
+    --------
+    >>> from cargen_fe.febio.writer import write_feb          # doctest: +SKIP
+    >>> res = write_feb(parts, None, "out/model.feb")         # doctest: +SKIP
+    >>> res.logfiles["reaction femur_bone_fixed"]             # doctest: +SKIP
+    'model_reaction.txt'
+    """
+    t0 = time.perf_counter()
+    scenario = scenario or Scenario()
+    path = Path(path)
+    model = _model_name(path)
+    hip = check_hip_parts(parts)
+    primary, secondary = sliding_pair(hip, scenario)
+    pairs = [("femur_tie", "femur_cart_base", "femur_bone_footprint"),
+             ("pelvis_tie", "pelvis_cart_base", "pelvis_bone_footprint"),
+             ("joint", f"{primary}_top", f"{secondary}_top")]
+    materials, _ = _materials(scenario)
+    domains = "".join(render_template("domain.xml", domain=n, material=p.role)
+                      for n, p in hip.items()).rstrip("\n")
+    comment = (f"written by cargen-fe {__version__}; scenario {scenario.name}; units mm, N, "
+               f"MPa; sliding primary {primary}_top").replace("--", "- -")
+    mark = "\x00MESH\x00"
+    skeleton = render_template(
+        "model.xml", comment=comment, control=_control(scenario), materials=materials,
+        mesh=mark, domains=domains, boundary=_boundary(scenario),
+        contacts=_contacts(hip, scenario), load_data=render_template(
+            "load_data.xml", name="ramp").rstrip("\n"),
+        output=_output(model, scenario))
+    head, tail = skeleton.split(mark + "\n")
+    warnings: list[Problem] = []
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="latin-1", newline="\n") as fh:
+            fh.write(head)
+            for chunk in _mesh_chunks(hip, pairs):
+                fh.write(chunk)
+            fh.write(tail)
+        if validate:
+            problems = validate_feb(tmp)
+            errors = errors_of(problems)
+            if errors:
+                raise ValidationError(
+                    f"{path}: the written model breaks {len(errors)} rule(s); not written:\n"
+                    + format_problems(errors))
+            warnings = [p for p in problems if p.severity != "error"]
+            for w in warnings:
+                log.warning("%s: %s", path.name, w)
+    n_nodes = sum(p.n_points for p in hip.values())
+    n_elem = sum(p.n_cells for p in hip.values())
+    dt = time.perf_counter() - t0
+    log.debug("wrote %s: %d nodes, %d elements in %.2f s", path, n_nodes, n_elem, dt)
+    return FebWriteResult(path=path, model=model, logfiles=logfile_names(model),
+                          n_nodes=n_nodes, n_elements=n_elem, sliding_primary=f"{primary}_top",
+                          sliding_secondary=f"{secondary}_top", warnings=warnings, seconds=dt)
+
+
+# ---------------------------------------------------------------------------- synthetic model
+_KUHN = np.array([[0, 3, 1, 7], [0, 2, 3, 7], [0, 6, 2, 7], [0, 4, 6, 7], [0, 5, 4, 7],
+                  [0, 1, 5, 7]])  # corners by bits (x=4, y=2, z=1): six positive tets
+_WEDGES = np.array([[0, 4, 6, 1, 5, 7], [0, 6, 2, 1, 7, 3]])  # bottom z=0, top z=1
+
+
+def _block(name: str, role: str, n: tuple[int, int], nz: int, z0: float, z1: float,
+           size: float, cell_type: str) -> Part:
+    nx, ny = n
+    x = np.linspace(0.0, size, nx + 1)
+    y = np.linspace(0.0, size, ny + 1)
+    z = np.linspace(z0, z1, nz + 1)
+    pts = np.stack(np.meshgrid(x, y, z, indexing="ij"), axis=-1).reshape(-1, 3)
+    i, j, k = (a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz),
+                                             indexing="ij"))
+
+    def idx(di, dj, dk):
+        return ((i + di) * (ny + 1) + (j + dj)) * (nz + 1) + (k + dk)
+
+    corners = np.stack([idx((b >> 2) & 1, (b >> 1) & 1, b & 1) for b in range(8)], axis=1)
+    local = _KUHN if cell_type == "tet4" else _WEDGES
+    cells = corners[:, local].reshape(-1, local.shape[1])
+    from .presolve import boundary_faces
+
+    faces, _ = boundary_faces(cells, cell_type, len(pts))
+    fz = pts[faces][:, :, 2]
+    bottom = faces[np.all(fz == z0, axis=1)]
+    top = faces[np.all(fz == z1, axis=1)]
+    lo = np.flatnonzero(pts[:, 2] == z0)
+    hi = np.flatnonzero(pts[:, 2] == z1)
+    if name == "femur_bone":
+        surfaces, sets = {"footprint": top}, {"fixed": lo}
+    elif name == "femur_cart":
+        surfaces, sets = {"base": bottom, "top": top}, {}
+    elif name == "pelvis_cart":
+        surfaces, sets = {"base": top, "top": bottom}, {}
+    else:
+        surfaces, sets = {"footprint": bottom}, {"load": hi}
+    return Part(name, role, pts, cells, cell_type, surfaces, sets)
+
+
+def blocks_parts(n: tuple[int, int] = (3, 3), layers: tuple[int, int, int, int] = (2, 2, 2, 2),
+                 thickness: tuple[float, float, float, float] = (4.0, 1.5, 1.5, 4.0),
+                 size: float = 10.0, gap: float = 0.0, cell_type: str = "tet4") -> list[Part]:
+    """Four stacked blocks shaped like a hip in miniature (the FEBio fixtures' model).
+
+    Femur bone, femoral cartilage, pelvic cartilage, pelvis bone, stacked along +z, each a
+    ``size`` x ``size`` box of ``n`` cells across and ``layers`` cells thick, meshed with
+    ``tet4`` (six tets per grid cell) or ``penta6`` (two wedges per grid cell); separate nodes
+    per part, coincident at the bone-cartilage interfaces; the cartilages ``gap`` mm apart.
+    For tests, the benchmark and smoke runs.
+
+    Examples
+    --------
+    >>> [p.n_cells for p in blocks_parts()]
+    [108, 108, 108, 108]
+    """
+    if cell_type not in ("tet4", "penta6"):
+        raise InputError(f"blocks_parts: cell type {cell_type!r} not supported")
+    tb, tfc, tpc, tpb = thickness
+    z = np.cumsum([0.0, tb, tfc, gap, tpc, tpb])
+    spec = [("femur_bone", "bone", layers[0], z[0], z[1]),
+            ("femur_cart", "cartilage", layers[1], z[1], z[2]),
+            ("pelvis_cart", "cartilage", layers[2], z[3], z[4]),
+            ("pelvis_bone", "bone", layers[3], z[4], z[5])]
+    return [_block(name, role, n, nz, z0, z1, size, cell_type)
+            for name, role, nz, z0, z1 in spec]

@@ -1,0 +1,169 @@
+"""Cartilage generation on the phantom hip: analytic answers and invariants."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from helpers import phantom, phantom_cartilage
+
+from cargen_fe.cartilage.generate import generate_hip_cartilage
+from cargen_fe.cartilage.interface import interface_violations
+from cargen_fe.cartilage.params import HipParams, load_params, params_to_toml
+from cargen_fe.errors import CartilageError, InputError
+from cargen_fe.geometry.distance import SurfaceDistance
+from cargen_fe.geometry.intersect import intersecting_pairs, self_intersections
+from cargen_fe.surface import Surface
+
+
+def _polar(points):
+    return np.degrees(np.arccos(points[:, 2] / np.linalg.norm(points, axis=1)))
+
+
+def test_thickness_is_half_the_gap_in_the_contact_zone():
+    ph = phantom(2.0)
+    hip = phantom_cartilage(2.0)
+    for c in (hip.femoral, hip.acetabular):
+        ang = _polar(c.base_points)
+        zone = (ang > 40) & (ang < 80)
+        assert zone.sum() > 50
+        t = c.thickness[zone]
+        assert np.all(np.abs(t - ph.gap / 2) <= 0.05 * ph.gap / 2), (c.name, t.min(), t.max())
+
+
+def test_growth_stops_at_the_head_neck_junction():
+    ph = phantom(2.0)
+    hip = phantom_cartilage(2.0)
+    ang = _polar(hip.femoral.base_surface.face_centroids)
+    neck = np.degrees(ph.neck_angle)
+    assert ang.max() <= neck + 2.0
+    assert ang.max() >= neck - 8.0  # it did grow from the contact zone down to the junction
+    assert hip.femoral.info["grown_area"] > 1.3 * hip.femoral.info["initial_area"]
+
+
+def test_bone_never_moves():
+    ph = phantom(2.0)
+    hip = phantom_cartilage(2.0)
+    assert np.array_equal(hip.femur.points, ph.femur.points)
+    for c, bone in ((hip.femoral, ph.femur), (hip.acetabular, ph.pelvis)):
+        assert np.array_equal(c.base_points, bone.points[c.vertices])
+        d, _, _ = SurfaceDistance(bone)(c.base_points)
+        assert d.max() <= 1e-9
+        # the base faces are bone faces
+        assert np.array_equal(np.sort(c.vertices[c.faces], axis=1),
+                              np.sort(bone.faces[c.bone_faces], axis=1))
+
+
+def test_surfaces_are_closed_manifold_outward_and_free_of_self_intersections():
+    hip = phantom_cartilage(2.0)
+    for c in (hip.femoral, hip.acetabular):
+        s = c.closed_surface
+        assert s.is_closed and s.is_edge_manifold and s.is_consistently_oriented
+        assert s.volume > 0
+        assert len(self_intersections(s)) == 0
+        assert c.thickness.min() > 0
+
+
+def test_cartilages_do_not_interpenetrate_or_enter_bones():
+    hip = phantom_cartilage(2.0)
+    f, a = hip.femoral, hip.acetabular
+    cf, ca = f.closed_surface, a.closed_surface
+    assert len(intersecting_pairs(cf.points, cf.faces, ca.points, ca.faces)) == 0
+    import igl
+
+    for me, other in ((f, ca), (a, cf)):
+        q = np.vstack([me.top_points, me.top_surface.face_centroids])
+        assert np.all(igl.fast_winding_number(other.points, other.faces, q) < 0.5)
+    assert np.all(igl.fast_winding_number(hip.pelvis.points, hip.pelvis.faces,
+                                          f.top_points) < 0.5)
+    assert np.all(igl.fast_winding_number(hip.femur.points, hip.femur.faces,
+                                          a.top_points) < 0.5)
+    assert hip.interface.intersecting_pairs == 0 and hip.interface.inside_points == 0
+    # without the interface step the raw layers do overlap: the check can fail
+    assert hip.contact_area > 1000
+
+
+def test_violation_detector_finds_a_planted_overlap():
+    hip = phantom_cartilage(2.0)
+    f = hip.femoral
+    t = f.thickness.copy()
+    ang = _polar(f.base_points)
+    t[(ang > 50) & (ang < 60)] += 0.3  # push into the acetabular layer
+    v = interface_violations(f.with_thickness(t), hip.acetabular)
+    assert len(v["pairs"]) > 0 and v["inside"] > 0
+
+
+def test_clearance_is_kept():
+    ph = phantom(2.0)
+    p = HipParams().override("interface", clearance=0.2)
+    hip = generate_hip_cartilage(ph.femur, ph.pelvis, p)
+    d, _, _ = SurfaceDistance(hip.acetabular.top_surface)(hip.femoral.top_points)
+    assert d.min() >= 0.2 * (1 - 1e-6)
+    assert hip.interface.clearance_violations == 0
+
+
+def test_same_defaults_at_other_resolutions():
+    """Widths are in mm: a coarse and a fine mesh of the same hip give the same cartilage."""
+    from cargen_fe.phantom import hip_phantom
+
+    res = {}
+    for h in (1.2, 2.4):
+        ph = hip_phantom(h)
+        hip = generate_hip_cartilage(ph.femur, ph.pelvis)
+        res[h] = hip
+    for name in ("femoral_measures", "acetabular_measures"):
+        a, b = getattr(res[1.2], name), getattr(res[2.4], name)
+        assert abs(a.coverage_area - b.coverage_area) / a.coverage_area < 0.10, name
+        assert abs(a.mean_thickness - b.mean_thickness) / a.mean_thickness < 0.10, name
+
+
+def test_measures_are_consistent():
+    hip = phantom_cartilage(2.0)
+    for m, c in ((hip.femoral_measures, hip.femoral), (hip.acetabular_measures, hip.acetabular)):
+        assert m.coverage_area == pytest.approx(c.base_surface.area)
+        # volume ~ area x mean thickness for a thin shell
+        assert m.volume == pytest.approx(m.coverage_area * m.mean_thickness, rel=0.1)
+        assert m.max_thickness <= 1.3
+    assert hip.min_bone_distance == pytest.approx(phantom(2.0).gap, abs=0.05)
+    json.dumps(hip.measures_dict())
+
+
+def test_femoral_cartilage_is_a_ring_around_the_fovea():
+    hip = phantom_cartilage(2.0)
+    assert hip.femoral_measures.rim_loops == 2
+    assert hip.acetabular_measures.rim_loops == 2  # horseshoe around the fossa: a ring here
+
+
+def test_empty_step_is_named():
+    ph = phantom(2.0)
+    p = HipParams().override("femoral", delta=1.0)
+    with pytest.raises(CartilageError, match="distance filtering.*1.0 mm.*closest"):
+        generate_hip_cartilage(ph.femur, ph.pelvis, p)
+    p = HipParams().override("acetabular", extrusion_trim_width=60.0)
+    with pytest.raises(CartilageError, match="extrusion trimming"):
+        generate_hip_cartilage(ph.femur, ph.pelvis, p)
+
+
+def test_overlapping_bones_are_refused():
+    ph = phantom(2.0)
+    moved = Surface(ph.pelvis.points - np.array([0, 0, 3.0]), ph.pelvis.faces, "pelvis.stl")
+    with pytest.raises(InputError, match="overlap.*deep"):
+        generate_hip_cartilage(ph.femur, moved)
+
+
+def test_params_toml_round_trip(tmp_path):
+    p = HipParams().override("femoral", delta=4.5, kappa_max=float("inf"))
+    path = tmp_path / "p.toml"
+    path.write_text(params_to_toml(p))
+    assert load_params(path) == p
+    path.write_text("[femoral]\nno_such = 1\n")
+    with pytest.raises(InputError, match="no_such"):
+        load_params(path)
+    path.write_text("[femoral\n")
+    with pytest.raises(InputError, match="TOML"):
+        load_params(path)
+    with pytest.raises(InputError, match="positive"):
+        HipParams().override("femoral", delta=-1)
+    assert dataclasses.asdict(HipParams())["femoral"]["delta"] == 4.2

@@ -1,0 +1,69 @@
+"""The cartilage and demo subcommands."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from helpers import phantom
+
+from cargen_fe.cli import main
+from cargen_fe.io import write_surface
+
+
+@pytest.fixture()
+def bones(tmp_path):
+    ph = phantom(2.0)
+    return (write_surface(tmp_path / "femur.stl", ph.femur),
+            write_surface(tmp_path / "pelvis.stl", ph.pelvis))
+
+
+def test_cartilage_writes_everything(tmp_path, bones, capsys):
+    out = tmp_path / "out"
+    rc = main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(out), "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["femoral"]["coverage_area"] > 1000
+    for name in ("femur.ply", "pelvis.ply", "femoral_cartilage.ply", "acetabular_top.ply",
+                 "cartilage.npz", "params.toml", "measures.json"):
+        assert (out / name).exists(), name
+    assert not list(out.glob(".staging-*"))
+    from cargen_fe.cartilage.store import read_cartilage_dir
+
+    d = read_cartilage_dir(out)
+    assert d.femoral.closed_surface.is_closed
+
+
+def test_cartilage_params_and_set(tmp_path, bones, capsys):
+    p = tmp_path / "p.toml"
+    p.write_text("[femoral]\ndelta = 4.0\n")
+    out = tmp_path / "out"
+    rc = main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(out), "--params", str(p),
+               "--set", "acetabular.delta=3.5", "-q"])
+    assert rc == 0
+    text = (out / "params.toml").read_text()
+    assert "delta = 4.0" in text and "delta = 3.5" in text
+
+
+@pytest.mark.parametrize("problem", ["missing", "empty", "bad_set", "empty_step"])
+def test_cartilage_errors_are_one_line_and_leave_nothing(tmp_path, bones, capsys, problem):
+    out = tmp_path / "out"
+    femur = bones[0]
+    args = []
+    if problem == "missing":
+        femur = tmp_path / "nope.stl"
+    elif problem == "empty":
+        femur = tmp_path / "empty.stl"
+        femur.write_bytes(b"")
+    elif problem == "bad_set":
+        args = ["--set", "femoral.nonsense=1"]
+    elif problem == "empty_step":
+        args = ["--set", "femoral.delta=0.5"]
+    rc = main(["cartilage", str(femur), str(bones[1]), "-o", str(out), *args])
+    err = capsys.readouterr().err
+    assert rc == 2
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("cargen-fe cartilage: error:")
+    assert "Traceback" not in err
+    assert not out.exists() or not any(p.name.endswith((".ply", ".npz", ".json"))
+                                       for p in out.iterdir())
