@@ -9,7 +9,13 @@ from __future__ import annotations
 
 
 class CargenError(Exception):
-    """Base class of every error cargen_fe raises on purpose."""
+    """Base class of every error cargen_fe raises on purpose.
+
+    ``exit_code`` is what the CLI exits with: 2 bad input or usage, 1 a job that ran but
+    whose result failed a check, 3 FEBio missing.
+    """
+
+    exit_code: int = 2
 
 
 class InputError(CargenError):
@@ -31,17 +37,25 @@ class MeshingError(CargenError):
 class QualityError(MeshingError):
     """Element quality is below the configured thresholds."""
 
+    exit_code = 1
+
 
 class ValidationError(CargenError):
     """A written or read FEBio model breaks a schema or semantic rule."""
+
+    exit_code = 1
 
 
 class SolverError(CargenError):
     """FEBio is missing, failed, or ended abnormally."""
 
+    exit_code = 1
+
 
 class FebioNotFoundError(SolverError):
     """No FEBio executable could be found."""
+
+    exit_code = 3
 
 
 class ResultsError(CargenError):
@@ -51,9 +65,10 @@ class ResultsError(CargenError):
 class PipelineError(CargenError):
     """A pipeline stage failed; carries the stage name."""
 
-    def __init__(self, stage: str, message: str, hint: str = "") -> None:
+    def __init__(self, stage: str, message: str, hint: str = "", exit_code: int = 2) -> None:
         self.stage = stage
         self.hint = hint
+        self.exit_code = exit_code
         text = f"stage '{stage}' failed: {message}"
         if hint:
             text += f" (try: {hint})"

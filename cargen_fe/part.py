@@ -60,7 +60,8 @@ class Part:
         for k, v in self.node_sets.items():
             arr = np.ascontiguousarray(v, dtype=np.int64).ravel()
             if arr.size and (arr.min() < 0 or arr.max() >= len(pts)):
-                raise ValueError(f"part {self.name}: node set {k} has ids outside 0..{len(pts) - 1}")
+                raise ValueError(
+                    f"part {self.name}: node set {k} has ids outside 0..{len(pts) - 1}")
             nsets[k] = arr
         for a in (pts, cells, *surfs.values(), *nsets.values()):
             a.flags.writeable = False

@@ -19,7 +19,8 @@ def check_points(points: np.ndarray, name: str = "points") -> np.ndarray:
     return arr
 
 
-def check_faces(faces: np.ndarray, n_points: int, name: str = "faces", width: int = 3) -> np.ndarray:
+def check_faces(faces: np.ndarray, n_points: int, name: str = "faces",
+                width: int = 3) -> np.ndarray:
     """Return ``faces`` as ``(m, width) int64`` indices below ``n_points`` or raise ValueError."""
     arr = np.ascontiguousarray(faces, dtype=np.int64)
     if arr.ndim != 2 or arr.shape[1] != width:
@@ -126,7 +127,8 @@ class Surface:
         """Signed enclosed volume in mm^3 (positive for a closed, outward surface)."""
         p = self.points
         f = self.faces
-        return float(np.einsum("ij,ij->i", p[f[:, 0]], np.cross(p[f[:, 1]], p[f[:, 2]])).sum() / 6.0)
+        triple = np.einsum("ij,ij->i", p[f[:, 0]], np.cross(p[f[:, 1]], p[f[:, 2]]))
+        return float(triple.sum() / 6.0)
 
     @cached_property
     def bounds(self) -> np.ndarray:

@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from ..cartilage.generate import HipCartilage
 from ._common import add_output_flags, add_param_flags, emit, params_from_args, say
 
 HELP = "generate femoral and acetabular cartilage from femur and pelvis surfaces"
@@ -26,7 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run_cartilage_stage(femur_path: Path, pelvis_path: Path, outdir: Path, params, units: str,
-                        args: argparse.Namespace | None = None) -> tuple[object, list[Path]]:
+                        args: argparse.Namespace | None = None) -> tuple[HipCartilage, list[Path]]:
     """Read, clean, generate and write; returns (HipCartilage, written paths)."""
     from ..cartilage.generate import generate_hip_cartilage
     from ..cartilage.store import write_cartilage_dir

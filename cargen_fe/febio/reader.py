@@ -13,29 +13,35 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, ValidationError
 from ..part import CELL_NODES, Part
+from .validate import _fromstring, _xpath
 
 __all__ = ["read_feb_parts"]
 
 log = logging.getLogger(__name__)
 
 
-def _ints(text: str | None) -> np.ndarray:
+def _ints(text: str | None, what: str) -> np.ndarray:
     if text is None or not text.strip():
         return np.zeros(0, dtype=np.int64)
-    return np.array(re.split(r"\s*,\s*", text.strip()), dtype=np.int64)
+    try:
+        return _fromstring(text.strip(), np.int64)
+    except ValueError:
+        raise ValidationError(f"{what}: entries must be integers") from None
 
 
 def _rows(texts: list, width: int, what: str) -> np.ndarray:
     if not texts:
         return np.zeros((0, width), dtype=np.int64)
-    flat = np.array(",".join(texts).split(","), dtype=np.int64)
+    try:
+        flat = _fromstring(",".join(texts), np.int64)
+    except ValueError:
+        raise ValidationError(f"{what}: entries must be integers") from None
     if flat.size != width * len(texts):
         raise ValidationError(f"{what}: rows do not all have {width} entries")
     return flat.reshape(-1, width)
@@ -98,10 +104,14 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
     blocks: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     all_ids, all_xyz = [], []
     for nodes in mesh.findall("Nodes"):
-        ids = np.array(nodes.xpath("node/@id"), dtype=np.int64)
-        texts = nodes.xpath("node/text()")
-        xyz = (np.array(",".join(texts).split(","), dtype=np.float64).reshape(-1, 3)
-               if texts else np.zeros((0, 3)))
+        what = f"{p}: Nodes {nodes.get('name')!r}"
+        ids = _rows(_xpath("node/@id")(nodes), 1, what).ravel()
+        texts = _xpath("node/text()")(nodes)
+        try:
+            xyz = (_fromstring(",".join(texts), np.float64).reshape(-1, 3) if texts
+                   else np.zeros((0, 3)))
+        except ValueError:
+            raise ValidationError(f"{what}: coordinates must be 'x,y,z' numbers") from None
         if len(xyz) != len(ids):
             raise ValidationError(f"{p}: Nodes {nodes.get('name')!r}: {len(ids)} ids but "
                                   f"{len(xyz)} coordinate triples")
@@ -124,7 +134,7 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
         if etype not in CELL_NODES:
             raise ValidationError(f"{p}: Elements {name!r}: type {etype!r} not supported "
                                   f"(supported: {', '.join(CELL_NODES)})")
-        conn = _rows(el.xpath("elem/text()"), CELL_NODES[etype], f"{p}: Elements {name!r}")
+        conn = _rows(_xpath("elem/text()")(el), CELL_NODES[etype], f"{p}: Elements {name!r}")
         if name in blocks:
             pids, pxyz = blocks[name]
             if np.any(np.diff(pids) <= 0):
@@ -171,7 +181,7 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
         if any(f.tag != "tri3" for f in kids):
             log.warning("%s: surface %s has non-triangle facets; not read", p, name)
             continue
-        tris = _rows(s.xpath("tri3/text()"), 3, f"{p}: surface {name!r}")
+        tris = _rows(_xpath("tri3/text()")(s), 3, f"{p}: surface {name!r}")
         hit = owner(name, tris.ravel())
         if hit is None:
             log.warning("%s: surface %s spans several parts; not read", p, name)
@@ -180,7 +190,7 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
         pr["surfaces"][key] = loc.reshape(-1, 3)
     for ns in mesh.findall("NodeSet"):
         name = ns.get("name")
-        ids = _ints(ns.text)
+        ids = _ints(ns.text, f"{p}: NodeSet {name!r}")
         hit = owner(name, ids)
         if hit is None:
             log.warning("%s: node set %s spans several parts; not read", p, name)

@@ -8,7 +8,7 @@ limit, and classify the ending from the ``.log`` and the captured output:
 ========================  ======================================================  =====
 status                    meaning                                                 exit
 ========================  ======================================================  =====
-``normal_termination``    ``N O R M A L   T E R M I N A T I O N``                 0
+``normal``                ``N O R M A L   T E R M I N A T I O N``                 0
 ``error_termination``     ``E R R O R   T E R M I N A T I O N`` (with the reason) 1
 ``time_limit``            stopped by us at the time limit                         1
 ``incomplete``            ended without a termination message (crash, killed)     1
@@ -23,7 +23,7 @@ Examples
 >>> from cargen_fe.febio.runner import run_febio
 >>> result = run_febio("model.feb", timeout=600)            # doctest: +SKIP
 >>> result.status, result.message                           # doctest: +SKIP
-('normal_termination', 'FEBio finished normally at t = 1 (10 steps, 0.3 s)')
+('normal', 'FEBio finished normally at t = 1 (10 steps, 0.3 s)')
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ INSTALL_HINT = (
     "build it from https://github.com/febiosoftware/FEBio (see its BUILD.md); then set "
     f"{FEBIO_ENV}=/path/to/febio4 or pass --febio /path/to/febio4")
 
-NORMAL = "normal_termination"
+NORMAL = "normal"
 ERROR_TERMINATION = "error_termination"
 TIME_LIMIT = "time_limit"
 INCOMPLETE = "incomplete"
@@ -277,7 +277,7 @@ def classify_run(log_text: str | None = None, stdout_text: str | None = None, *,
     Examples
     --------
     >>> classify_run(" N O R M A L   T E R M I N A T I O N", returncode=0).status
-    'normal_termination'
+    'normal'
     >>> classify_run(None, "Reading file m.feb ...FAILED!", returncode=1).status
     'input_error'
     """

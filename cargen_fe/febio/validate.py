@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import functools
 import os
-import re
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
@@ -285,10 +285,33 @@ class _Checker:
                              "load-controller")
 
 
+@functools.cache
+def _xpath(expr: str):
+    """A compiled XPath returning plain strings (no per-result smart-string objects)."""
+    from lxml import etree
+
+    return etree.XPath(expr, smart_strings=False)
+
+
+def _fromstring(text: str, dtype) -> np.ndarray:
+    """Parse a comma list with numpy in one call; ValueError on any bad token."""
+    if not text.strip():
+        return np.zeros(0, dtype=dtype)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        try:
+            arr = np.fromstring(text, dtype=dtype, sep=",")
+        except DeprecationWarning as exc:
+            raise ValueError(str(exc)) from None
+    if arr.size != text.count(",") + 1:
+        raise ValueError("comma list could not be read to its end")
+    return arr
+
+
 def _int_array(strings: list, what: str) -> np.ndarray:
     try:
-        return np.array(strings, dtype=np.int64) if strings else np.zeros(0, dtype=np.int64)
-    except (ValueError, OverflowError):
+        return _fromstring(",".join(strings), np.int64)
+    except ValueError:
         raise ValueError(what) from None
 
 
@@ -296,18 +319,23 @@ def _parse_int_lists(texts: list) -> tuple[np.ndarray, np.ndarray]:
     """Concatenated ints of comma lists and the count per list."""
     if not texts:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    arr = np.array([t if t is not None else "" for t in texts])
-    counts = np.char.count(arr, ",") + 1
-    counts[np.char.strip(arr) == ""] = 0
-    joined = ",".join(t for t in arr.tolist() if t.strip())
-    flat = np.array(joined.split(","), dtype=np.int64) if joined else np.zeros(0, np.int64)
+    arr = np.array(texts)
+    counts = np.strings.count(arr, ",") + 1 if hasattr(np, "strings") else (
+        np.char.count(arr, ",") + 1)
+    flat = _fromstring(",".join(texts), np.int64)
     return flat, counts
 
 
 def _text_ints(text: str | None) -> np.ndarray:
     if text is None or not text.strip():
         return np.zeros(0, dtype=np.int64)
-    return np.array(re.split(r"\s*,\s*", text.strip()), dtype=np.int64)
+    return _fromstring(text.strip(), np.int64)
+
+
+def _nth(el, tag: str, i: int):
+    """The i-th (0-based) child ``tag`` of ``el`` (for error lines only)."""
+    found = el.xpath(f"{tag}[{i + 1}]")
+    return found[0] if found else el
 
 
 def validate_tree(tree) -> list[Problem]:
@@ -466,16 +494,15 @@ def _mesh(c: _Checker, sec) -> None:
 
 def _nodes(c: _Checker, el, node_set_names: dict[str, int]) -> None:
     name = el.get("name")
-    nodes = el.findall("node")
     try:
-        ids = _int_array(el.xpath("node/@id"), "id")
+        ids = _int_array(_xpath("node/@id")(el), "id")
     except ValueError:
         c.add(f"Nodes {name!r}: node ids must be integers", el, "node-id")
         return
-    texts = el.xpath("node/text()")
+    texts = _xpath("node/text()")(el)
     if len(texts) == len(ids) and len(texts):
         try:
-            xyz = np.array(",".join(texts).split(","), dtype=np.float64)
+            xyz = _fromstring(",".join(texts), np.float64)
             ok = xyz.size == 3 * len(ids) and bool(np.isfinite(xyz).all())
         except ValueError:
             ok = False
@@ -497,7 +524,7 @@ def _nodes(c: _Checker, el, node_set_names: dict[str, int]) -> None:
         why = "reused" if reused else "not increasing"
         c.add(f"node id {nid} {why}: node ids must increase strictly across all Nodes blocks "
               f"(previous id {int(prev[i])}); {len(bad)} such ids in Nodes {name!r}",
-              nodes[i] if i < len(nodes) else el, "node-id")
+              _nth(el, "node", i), "node-id")
     c.max_node_id = max(c.max_node_id, int(ids.max()))
     c.node_ids.append(ids)
     c.all_nodes = None
@@ -517,10 +544,9 @@ def _elements(c: _Checker, el) -> None:
     elif name in c.elem_blocks:
         c.add(f"element block name {name!r} used twice (FEBio: duplicate part name)", el,
               "element-name")
-    elems = el.findall("elem")
     try:
-        ids = _int_array(el.xpath("elem/@id"), "id")
-        conn, counts = _parse_int_lists(el.xpath("elem/text()"))
+        ids = _int_array(_xpath("elem/@id")(el), "id")
+        conn, counts = _parse_int_lists(_xpath("elem/text()")(el))
     except ValueError:
         c.add(f"Elements {name!r}: ids and node lists must be integers", el, "element-nodes")
         return
@@ -534,20 +560,21 @@ def _elements(c: _Checker, el) -> None:
         bad = np.flatnonzero(counts != nper) if len(counts) == len(ids) else np.array([0])
         i = int(bad[0])
         c.add(f"Elements {name!r}: element id {int(ids[i])} has {int(counts[i])} nodes; "
-              f"{etype} needs {nper}", elems[i] if i < len(elems) else el, "element-nodes")
+              f"{etype} needs {nper}", _nth(el, "elem", i), "element-nodes")
     dec = np.flatnonzero(np.diff(ids) <= 0)
     if len(dec):
         i = int(dec[0]) + 1
         c.add(f"Elements {name!r}: element id {int(ids[i])} after {int(ids[i - 1])}: element "
-              "ids must increase within a block", elems[i], "element-id")
-    if c.elem_id_blocks:
+              "ids must increase within a block", _nth(el, "elem", i), "element-id")
+    if c.elem_id_blocks and int(ids.min()) <= c.max_elem_id:
         prev = np.concatenate(c.elem_id_blocks)
         dup = np.intersect1d(prev, ids)
         if len(dup):
             i = int(np.flatnonzero(ids == dup[0])[0])
             c.add(f"Elements {name!r}: element id {int(dup[0])} reused ({len(dup)} ids "
-                  "already used by earlier blocks)", elems[i], "element-id")
+                  "already used by earlier blocks)", _nth(el, "elem", i), "element-id")
     c.elem_id_blocks.append(ids)
+    c.max_elem_id = max(c.max_elem_id, int(ids.max()))
     undefined = c.undefined(conn)
     if len(undefined):
         c.add(f"Elements {name!r}: {len(undefined)} node ids not defined in a Nodes block "
@@ -581,7 +608,7 @@ def _surface(c: _Checker, el) -> None:
     facets = [f for f in el if isinstance(f.tag, str)]
     ids_all: list[np.ndarray] = []
     for ftype, nper in NODES_PER_FACET.items():
-        texts = el.xpath(f"{ftype}/text()")
+        texts = _xpath(f"{ftype}/text()")(el)
         if not texts:
             continue
         try:

@@ -24,7 +24,7 @@ import string
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -92,7 +92,7 @@ class FebWriteResult:
 
 
 # ---------------------------------------------------------------------------- templates
-@lru_cache(maxsize=None)
+@cache
 def _template(name: str) -> string.Template:
     text = resources.files("cargen_fe.templates").joinpath(name).read_text(encoding="utf-8")
     return string.Template(text)

@@ -15,7 +15,7 @@ import csv
 import io
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from .._atomic import write_text_atomic
@@ -27,14 +27,18 @@ __all__ = ["summary_json", "summary_rows", "write_summary_json", "write_summary_
 CSV_COLUMNS = ("state", "time", "kind", "region", "quantity", "value", "unit")
 
 
-def summary_json(summary: ResultsSummary) -> str:
-    """The summary as indented JSON text (NaN written as null)."""
-    return json.dumps(summary.to_dict(), indent=2, allow_nan=False) + "\n"
+def summary_json(summary: ResultsSummary, extra: Mapping | None = None) -> str:
+    """The summary as indented JSON text; ``extra`` keys are added at the top level."""
+    d = summary.to_dict()
+    if extra:
+        d.update(extra)
+    return json.dumps(d, indent=2, allow_nan=False) + "\n"
 
 
-def write_summary_json(summary: ResultsSummary, path: str | os.PathLike[str]) -> Path:
+def write_summary_json(summary: ResultsSummary, path: str | os.PathLike[str],
+                       extra: Mapping | None = None) -> Path:
     """Write :func:`summary_json` to ``path`` atomically; return the path."""
-    return write_text_atomic(path, summary_json(summary))
+    return write_text_atomic(path, summary_json(summary, extra))
 
 
 def summary_rows(summary: ResultsSummary) -> Iterator[tuple]:
@@ -130,14 +134,16 @@ def format_table(summary: ResultsSummary, state: int = -1) -> str:
                          f"{_g(d.peak_ratio, 8, 3)}{_g(d.max_jump)}  "
                          f"{'PEAK?' if d.spurious_peak else ''}")
         lines.append("(* cartilage; jump = largest difference between face neighbours)")
-    if st.surfaces:
+    shown = [s for s in st.surfaces if s.articulating] or list(st.surfaces)
+    if shown:
         lines.append("")
-        lines.append("contact")
+        lines.append("contact" + (" (articulating surfaces)" if shown != list(st.surfaces)
+                                  else ""))
         head = (f"{'surface':<22}{'role':<13}{'p max MPa':>10}{'p mean MPa':>11}"
                 f"{'area mm^2':>11}{'faces':>8}")
         lines.append(head)
         lines.append("-" * len(head))
-        for s in st.surfaces:
+        for s in shown:
             role = "articulating" if s.articulating else "tied/other"
             lines.append(f"{s.surface:<22}{role:<13}{_g(s.pressure_max, 10)}"
                          f"{_g(s.pressure_mean, 11)}{_g(s.contact_area, 11)}"

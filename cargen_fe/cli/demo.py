@@ -1,0 +1,63 @@
+"""``cargen-fe demo [OUTDIR]``: the whole pipeline on the built-in phantom hip."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ._common import add_output_flags, emit, say
+from .run import add_pipeline_flags, summary_table
+
+HELP = "run the whole pipeline on the built-in synthetic hip phantom"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser("demo", help=HELP, description=HELP + " (generated in code: a femoral "
+                       "head of radius 24 mm, a 2 mm joint gap, a fovea, an acetabular fossa). "
+                       "Solves when FEBio is found; otherwise says where the .feb is.")
+    p.add_argument("output", nargs="?", type=Path, default=Path("cargen-demo"),
+                   metavar="OUTDIR", help="output folder (default ./cargen-demo)")
+    p.add_argument("--edge", type=float, default=1.5,
+                   help="phantom triangle edge length in mm (default 1.5)")
+    add_pipeline_flags(p)
+    add_output_flags(p)
+    p.set_defaults(solve=None)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..febio.runner import find_febio
+    from ..io import write_surface
+    from ..phantom import hip_phantom
+    from ..pipeline import PipelineOptions, run_pipeline
+    from .run import options_from_args
+
+    out: Path = args.output
+    ph = hip_phantom(args.edge)
+    inp = out / "input"
+    femur = write_surface(inp / "phantom_femur.ply", ph.femur)
+    pelvis = write_surface(inp / "phantom_pelvis.ply", ph.pelvis)
+    say(args, f"phantom hip written to {inp}/ ({ph.femur.n_faces} + {ph.pelvis.n_faces} "
+              "triangles)")
+    args.params = None
+    args.set = []
+    args.units = "mm"
+    try:
+        find_febio(args.febio)
+        have_febio = True
+    except Exception:
+        have_febio = False
+    args.solve = have_febio if not args.solve else True
+    opts: PipelineOptions = options_from_args(args)
+    result = run_pipeline(femur, pelvis, out, opts, progress=lambda s: say(args, s))
+    text = summary_table(result)
+    if not have_febio and "feb" in result.stages:
+        text += (f"\nFEBio not found, so the model was not solved. The model is "
+                 f"{out / '3_feb' / 'model.feb'}; get FEBio 4 (free, febio.org, or build it "
+                 "from github.com/febiosoftware/FEBio), then set FEBIO_PATH or pass --febio "
+                 "PATH, and rerun this command.")
+    emit(args, result.to_dict(), text)
+    solve = result.stages.get("solve")
+    if solve is not None and solve.summary.get("status") not in (None, "normal"):
+        return 1
+    return 0

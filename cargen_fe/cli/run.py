@@ -1,0 +1,110 @@
+"""``cargen-fe run FEMUR PELVIS -o OUTDIR``: the whole pipeline."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ._common import add_output_flags, add_param_flags, emit, params_from_args, say
+
+HELP = "run the whole pipeline: cartilage, meshes, quality gate, .feb (and --solve)"
+
+
+def add_pipeline_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", type=Path, metavar="FILE",
+                   help="scenario TOML (materials, contacts, load); default: hip stance")
+    p.add_argument("--displacement", type=float, metavar="MM",
+                   help="pelvis displacement toward the femur in mm (default 1)")
+    p.add_argument("--direction", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="direction of the pelvis displacement (default 0 0 -1)")
+    p.add_argument("--material", choices=["neo-hookean", "isotropic-elastic"],
+                   help="material model of bone and cartilage (default neo-hookean)")
+    p.add_argument("--backend", choices=["tetgen", "ftetwild"], default="tetgen",
+                   help="bone mesher (default tetgen: fast, keeps the bone surface exactly)")
+    p.add_argument("--layers", type=int, default=3,
+                   help="element layers through the cartilage (default 3)")
+    p.add_argument("--cartilage-cell", choices=["penta6", "tet4"], default="penta6",
+                   help="cartilage element type (default penta6 wedges)")
+    p.add_argument("--solve", action="store_true",
+                   help="solve with FEBio when found and summarise the results")
+    p.add_argument("--febio", metavar="PATH",
+                   help="FEBio executable (else $FEBIO_PATH, else febio4 on PATH)")
+    p.add_argument("--timeout", type=float, metavar="S", help="FEBio time limit in seconds")
+    p.add_argument("--force", action="store_true",
+                   help="redo every stage even when its inputs are unchanged")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser("run", help=HELP, description=HELP + ". Each stage writes its own "
+                       "subfolder (1_cartilage, 2_mesh, 3_feb, 4_solve) with provenance.json; "
+                       "a rerun skips unchanged stages.")
+    p.add_argument("femur", type=Path, help="femur surface file")
+    p.add_argument("pelvis", type=Path, help="pelvis surface file")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR")
+    add_param_flags(p)
+    add_pipeline_flags(p)
+    add_output_flags(p)
+    return p
+
+
+def options_from_args(args: argparse.Namespace):
+    from ..pipeline import PipelineOptions
+
+    over = {}
+    if args.displacement is not None:
+        over["load.displacement"] = args.displacement
+    if args.direction is not None:
+        over["load.direction"] = list(args.direction)
+    if args.material is not None:
+        over["materials.model"] = args.material
+    return PipelineOptions(params=params_from_args(args), units=args.units,
+                           backend=args.backend, layers=args.layers,
+                           cartilage_cell=args.cartilage_cell, scenario=args.scenario,
+                           scenario_overrides=over, solve=args.solve, febio=args.febio,
+                           timeout=args.timeout, force=args.force)
+
+
+def summary_table(result) -> str:
+    """One table at the end: cartilage measures, meshes and quality, and results."""
+    lines = []
+    st = result.stages
+    if "cartilage" in st:
+        m = st["cartilage"].summary
+        lines.append(f"{'cartilage':<12}{'area mm^2':>10}{'mean mm':>9}{'max mm':>8}")
+        for k in ("femoral", "acetabular"):
+            c = m[k]
+            lines.append(f"{k:<12}{c['coverage_area']:>10.0f}{c['mean_thickness']:>9.2f}"
+                         f"{c['max_thickness']:>8.2f}")
+        lines.append(f"contact area {m['contact_area']:.0f} mm^2, min bone gap "
+                     f"{m['min_bone_distance']:.2f} mm")
+    if "mesh" in st:
+        lines.append("")
+        lines.append(f"{'part':<13}{'elements':>10}{'type':>8}{'min dihedral':>14}"
+                     f"{'min sc.Jac':>12}{'quality':>9}")
+        for name, q in st["mesh"].summary.get("parts", {}).items():
+            lines.append(f"{name:<13}{q['n_cells']:>10}{q['cell_type']:>8}"
+                         f"{q['min_dihedral']:>14.1f}{q['min_scaled_jacobian']:>12.2f}"
+                         f"{'pass' if q['passed'] else 'FAIL':>9}")
+    if "feb" in st:
+        f = st["feb"].summary
+        lines.append("")
+        lines.append(f"model {f['feb']}: {f['nodes']} nodes, {f['elements']} elements")
+    if "solve" in st:
+        s = st["solve"].summary
+        lines.append("")
+        lines.append(s.get("table", f"FEBio: {s.get('status')}"))
+    for n in result.notes:
+        lines.append(n)
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..pipeline import run_pipeline
+
+    result = run_pipeline(args.femur, args.pelvis, args.output, options_from_args(args),
+                          progress=lambda s: say(args, s))
+    emit(args, result.to_dict(), summary_table(result))
+    solve = result.stages.get("solve")
+    if solve is not None and solve.summary.get("status") not in (None, "normal"):
+        return 1
+    return 0

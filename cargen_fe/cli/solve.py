@@ -1,0 +1,99 @@
+"""``cargen-fe solve model.feb``: run FEBio, then summarise the results.
+
+FEBio runs in the model's folder (or, with ``-o OUTDIR``, on a copy of the model there);
+outputs of an earlier run are removed first. Progress (time reached of the final time) goes
+to stderr. Then the same summary as ``cargen-fe report`` is written and printed.
+Exit code: 0 normal termination, 1 error termination / time limit / crash, 2 bad input
+(including a model FEBio cannot read), 3 FEBio not found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..errors import CargenError, FebioNotFoundError, InputError
+from ..febio.runner import EXIT_CODES, NOT_FOUND, run_febio
+from ..results.locate import ResultSet, load_results
+from ..results.outputs import summarise_results, write_outputs
+from .report import add_output_arguments, emit
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "solve", help="run FEBio on a model, then summarise the results",
+        description="Run FEBio on a .feb (finding it from --febio, FEBIO_PATH or febio4 on "
+                    "PATH), show progress, classify how it ended, then summarise the "
+                    "results like 'cargen-fe report'.")
+    p.add_argument("model", help="the FEBio model (.feb)")
+    p.add_argument("--febio", metavar="PATH", default=None,
+                   help="FEBio executable (default: $FEBIO_PATH, else febio4 on PATH)")
+    p.add_argument("--timeout", metavar="S", type=float, default=None,
+                   help="stop FEBio after S seconds (exit code 1)")
+    p.add_argument("-o", "--outdir", default=None,
+                   help="run in this folder on a copy of the model; all outputs go there "
+                        "(default: the model's folder)")
+    add_output_arguments(p)
+    return p
+
+
+class _Progress:
+    """Writes 'FEBio: t = 0.4 of 1 (40%)' to stderr: in place on a terminal, else every 10%."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.last = -1.0
+        self.shown = False
+
+    def __call__(self, t: float, final: float | None) -> None:
+        frac = t / final if final else None
+        if not self.tty and frac is not None and frac < 1.0 and frac - self.last < 0.1:
+            return
+        self.last = frac if frac is not None else self.last
+        of = f" of {final:g} ({100 * frac:.0f}%)" if frac is not None else ""
+        text = f"FEBio: t = {t:g}{of}"
+        if self.tty:
+            sys.stderr.write("\r" + text.ljust(40))
+        else:
+            sys.stderr.write(text + "\n")
+        sys.stderr.flush()
+        self.shown = True
+
+    def done(self) -> None:
+        if self.tty and self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.timeout is not None and args.timeout <= 0:
+        raise InputError(f"--timeout must be positive, got {args.timeout:g}")
+    progress = None if (args.quiet or args.json) else _Progress()
+    try:
+        result = run_febio(args.model, febio=args.febio, timeout=args.timeout,
+                           workdir=args.outdir, on_progress=progress)
+    except FebioNotFoundError as exc:
+        if not args.json:
+            raise
+        sys.stdout.write(json.dumps({"status": NOT_FOUND, "message": str(exc),
+                                     "exit_code": EXIT_CODES[NOT_FOUND]}, indent=2) + "\n")
+        return EXIT_CODES[NOT_FOUND]
+    finally:
+        if progress is not None:
+            progress.done()
+    if not args.quiet and not args.json:
+        sys.stderr.write(f"{result.message}\n")
+    run_info = result.to_dict()
+    try:
+        rs = load_results(result.feb)
+    except CargenError as exc:  # e.g. a plot file cut short by a crash
+        rs = ResultSet(folder=result.workdir, stem=result.feb.stem, plot=None, info=None,
+                       notes=(f"results not readable: {exc}",))
+    summary = summarise_results(rs, run=run_info)
+    outputs = write_outputs(summary, rs, result.workdir, pictures=args.pictures, vtu=args.vtu,
+                            renderer=None if args.renderer == "auto" else args.renderer)
+    emit(summary, outputs, args)
+    return result.outcome.exit_code
