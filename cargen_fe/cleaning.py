@@ -2,7 +2,7 @@
 
 Steps (each counted in :class:`CleanReport`): merge duplicate vertices, drop degenerate and
 duplicate faces, keep the largest connected piece, fill small holes, orient faces
-consistently outward, and repair sliver triangles (collapse needles, flip caps). The result
+consistently outward, and flip the edges of cap-shaped sliver triangles. The result
 is *the* bone from then on: cartilage is built on it and it is what gets written out.
 """
 
@@ -40,7 +40,6 @@ class CleanReport:
     dropped_piece_faces: int = 0
     filled_holes: int = 0
     flipped_orientation: bool = False
-    collapsed_edges: int = 0
     flipped_edges: int = 0
     min_angle_before: float = float("nan")
     min_angle_after: float = float("nan")
@@ -181,57 +180,54 @@ def _flip_caps(points: np.ndarray, faces: np.ndarray, max_angle: float = 150.0,
     """Flip the edge opposite a cap's obtuse angle when that raises the pair's min angle."""
     total = 0
     f = faces.copy()
+    m = len(f)
+    n = len(points)
+    ang = triangle_angles(points, f)
+
+    def _normal(t: np.ndarray) -> np.ndarray:
+        p = points[t]
+        return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
     for _ in range(rounds):
-        ang = triangle_angles(points, f)
         cap = np.flatnonzero(ang.max(axis=1) > max_angle)
         if len(cap) == 0:
             break
-        m = len(f)
-        n = len(points)
         uniq, inv, cnt = unique_edges(f, n)
         # half-edge k*m+i is edge (f[i,k], f[i,k+1]); the angle opposite it is at corner k+2
-        corner = ang.argmax(axis=1)[cap]
+        corner = ang[cap].argmax(axis=1)
         he_idx = ((corner + 1) % 3) * m + cap  # edge opposite the obtuse corner
-        # find the twin half-edge
         order = np.argsort(inv, kind="stable")
         starts = np.searchsorted(inv[order], np.arange(len(uniq)))
         eid = inv[he_idx]
         good = cnt[eid] == 2
-        he_idx, eid, cap = he_idx[good], eid[good], cap[good]
+        he_idx, eid = he_idx[good], eid[good]
         h0 = order[starts[eid]]
         h1 = order[starts[eid] + 1]
         twin = np.where(h0 == he_idx, h1, h0)
-        f1 = he_idx % m
-        f2 = twin % m
-        k1 = he_idx // m
-        k2 = twin // m
+        f1, f2 = he_idx % m, twin % m
+        k1, k2 = he_idx // m, twin // m
         a = f[f1, k1]
         b = f[f1, (k1 + 1) % 3]
         c = f[f1, (k1 + 2) % 3]
         d = f[f2, (k2 + 2) % 3]
-        # new edge c-d must not exist already
         ukeys = uniq[:, 0] * n + uniq[:, 1]
         nk = np.minimum(c, d) * n + np.maximum(c, d)
         pos = np.clip(np.searchsorted(ukeys, nk), 0, len(ukeys) - 1)
-        exists = ukeys[pos] == nk
+        exists = ukeys[pos] == nk  # the new edge c-d must not exist already
         t_new1 = np.c_[a, d, c]
         t_new2 = np.c_[d, b, c]
+        a1, a2 = triangle_angles(points, t_new1), triangle_angles(points, t_new2)
         old_min = np.minimum(ang[f1].min(axis=1), ang[f2].min(axis=1))
-        new_min = np.minimum(triangle_angles(points, t_new1).min(axis=1),
-                             triangle_angles(points, t_new2).min(axis=1))
-        # normals must not fold (keep orientation)
-        def _n(t):
-            p = points[t]
-            return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        n_old = _n(f[f1]) + _n(f[f2])
-        ok_orient = (np.einsum("ij,ij->i", _n(t_new1), n_old) > 0) & (
-            np.einsum("ij,ij->i", _n(t_new2), n_old) > 0)
+        new_min = np.minimum(a1.min(axis=1), a2.min(axis=1))
+        n_old = _normal(f[f1]) + _normal(f[f2])  # flips must not fold the surface
+        ok_orient = (np.einsum("ij,ij->i", _normal(t_new1), n_old) > 0) & (
+            np.einsum("ij,ij->i", _normal(t_new2), n_old) > 0)
         ok = (~exists) & (new_min > old_min + 1e-9) & ok_orient & (c != d)
         idx = np.flatnonzero(ok)
-        # independent set: each face in at most one flip
+        # an independent set: each face in at most one flip (worst first; caps are few)
         used = np.zeros(m, dtype=bool)
         chosen = []
-        for i in idx[np.argsort(old_min[idx])]:  # worst first; only a few hundred caps
+        for i in idx[np.argsort(old_min[idx])]:
             if used[f1[i]] or used[f2[i]]:
                 continue
             used[f1[i]] = used[f2[i]] = True
@@ -241,6 +237,8 @@ def _flip_caps(points: np.ndarray, faces: np.ndarray, max_angle: float = 150.0,
         ch = np.array(chosen)
         f[f1[ch]] = t_new1[ch]
         f[f2[ch]] = t_new2[ch]
+        ang[f1[ch]] = a1[ch]
+        ang[f2[ch]] = a2[ch]
         total += len(ch)
     return f, total
 
@@ -263,23 +261,24 @@ def _orient(points: np.ndarray, faces: np.ndarray, name: str) -> tuple[np.ndarra
 
 def _largest_piece(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int, int]:
     n = len(points)
-    m = len(faces)
-    rows = np.repeat(np.arange(m), 3)
-    g = sp.coo_matrix((np.ones(3 * m), (rows, faces.ravel())), shape=(m, n)).tocsr()
-    ncomp, lab = connected_components(g @ g.T, directed=False)
+    e = half_edges(faces)
+    g = sp.coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(n, n))
+    ncomp, vlab = connected_components(g, directed=False)
     if ncomp == 1:
         return faces, 0, 0
+    lab = vlab[faces[:, 0]]
     p = points[faces]
     area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
     comp_area = np.bincount(lab, weights=area, minlength=ncomp)
     keep = int(np.argmax(comp_area))
     mask = lab == keep
-    return faces[mask], ncomp - 1, int(np.count_nonzero(~mask))
+    dropped = len(np.unique(lab)) - 1
+    return faces[mask], dropped, int(np.count_nonzero(~mask))
 
 
 def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", *,
                   merge_tol: float | None = None, repair_slivers: bool = True,
-                  sliver_edge_fraction: float = 0.1, max_hole_perimeter: float = 200.0,
+                  max_hole_perimeter: float = 200.0,
                   ) -> tuple[Surface, CleanReport]:
     """Clean a triangle surface.
 
@@ -294,9 +293,10 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
     merge_tol : float, optional
         Vertices closer than this are merged (mm). Default: 1e-6 x the bounding-box diagonal.
     repair_slivers : bool
-        Collapse edges shorter than ``sliver_edge_fraction`` x the mean edge length (needles)
-        and flip edges opposite angles above 150 degrees (caps). Moves vertices by at most half
-        the collapsed edge (0.05 mm on a 1 mm mesh).
+        Flip the edge opposite each angle above 150 degrees ("caps") when that improves the
+        pair's smallest angle. No vertex moves. (Needle triangles with a very short edge are
+        left to the meshing stage's repair, which may move bone vertices away from the
+        cartilage footprint.)
     max_hole_perimeter : float
         Holes up to this perimeter (mm) are closed with a fan; larger ones are an error.
 
@@ -338,20 +338,8 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
     pts, f, unref2 = _compact(pts, f)
     pts, f, holes = _fill_holes(pts, f, name, max_hole_perimeter)
     f, flipped = _orient(pts, f, name)
-    collapsed = 0
     nflip = 0
     if repair_slivers:
-        e, _, _ = unique_edges(f, len(pts))
-        el = np.linalg.norm(pts[e[:, 0]] - pts[e[:, 1]], axis=1)
-        short = sliver_edge_fraction * float(el.mean())
-        p2, f2, c2 = _merge_close(pts, f, short)
-        f2, _, _ = _drop_bad_faces(f2)
-        p2, f2, _ = _compact(p2, f2)
-        s2 = Surface(p2, f2, name)
-        if c2 and s2.is_closed and s2.is_consistently_oriented:
-            pts, f, collapsed = p2, f2, c2
-        elif c2:
-            log.debug("%s: short-edge collapse would break manifoldness; skipped", name)
         f, nflip = _flip_caps(pts, f)
     surf = Surface(pts, f, name)
     if not surf.is_closed:
@@ -362,7 +350,7 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
                          duplicate_faces=dup, unreferenced_vertices=unref + unref2,
                          dropped_pieces=dropped, dropped_piece_faces=dropped_faces,
                          filled_holes=holes, flipped_orientation=flipped,
-                         collapsed_edges=collapsed, flipped_edges=nflip,
+                         flipped_edges=nflip,
                          min_angle_before=float(ang_before), min_angle_after=float(ang_after),
                          points_out=surf.n_points, faces_out=surf.n_faces)
     return surf, report

@@ -28,6 +28,39 @@ UNIT_SCALE = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 METRE_GUESS_EXTENT = 1.0
 
 
+def _read_binary_stl(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """Fast path for binary STL; None when the file is not binary STL (ASCII, other)."""
+    size = path.stat().st_size
+    if size < 84:
+        return None
+    with open(path, "rb") as fh:
+        head = fh.read(84)
+        n = int(np.frombuffer(head[80:84], dtype="<u4")[0])
+        if size != 84 + 50 * n:
+            if head[:5].lower() == b"solid":
+                return None  # ASCII
+            if size < 84 + 50 * n:
+                raise InputError(f"{path}: truncated binary STL: the header announces {n} "
+                                 f"triangles ({84 + 50 * n} bytes) but the file has {size} "
+                                 "bytes")
+            return None
+        dt = np.dtype([("n", "<f4", (3,)), ("v", "<f4", (3, 3)), ("a", "<u2")])
+        data = np.frombuffer(fh.read(50 * n), dtype=dt, count=n)
+    if n == 0:
+        raise InputError(f"{path}: the STL holds no triangles")
+    v = np.ascontiguousarray(data["v"].reshape(-1, 3))
+    # merge bit-identical corners (STL stores each triangle's corners separately)
+    key = v.view(np.uint32).reshape(-1, 3)
+    order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))
+    ks = key[order]
+    new = np.r_[True, np.any(ks[1:] != ks[:-1], axis=1)]
+    label_sorted = np.cumsum(new) - 1
+    inverse = np.empty(len(v), dtype=np.int64)
+    inverse[order] = label_sorted
+    points = v[order][new].astype(np.float64)
+    return points, inverse.reshape(-1, 3)
+
+
 def read_raw_surface(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """Read the points and triangles of any surface file meshio reads.
 
@@ -48,6 +81,14 @@ def read_raw_surface(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarr
         raise InputError(f"{path}: is a folder, expected a surface mesh file")
     if path.stat().st_size == 0:
         raise InputError(f"{path}: file is empty")
+    if path.suffix.lower() == ".stl":
+        fast = _read_binary_stl(path)
+        if fast is not None:
+            points, faces = fast
+            if not np.all(np.isfinite(points)):
+                bad = int(np.count_nonzero(~np.isfinite(points).all(axis=1)))
+                raise InputError(f"{path}: {bad} vertices have NaN or infinite coordinates")
+            return points, faces
     import meshio
 
     try:

@@ -92,7 +92,7 @@ def test_metres_are_converted_with_a_warning(tmp_path, caplog):
 @pytest.mark.parametrize("content,match", [
     (b"", "empty"),
     (b"solid x\nfacet normal 0 0 1\n outer loop\n vertex 0 0", "could not be read|not a mesh"),
-    (b"\x00\x01garbage" * 10, "could not be read|not a mesh|no vertices"),
+    (b"\x00\x01garbage" * 10, "could not be read|not a mesh|no vertices|truncated"),
 ])
 def test_bad_files_name_the_file(tmp_path, content, match):
     path = tmp_path / "bone.stl"

@@ -68,6 +68,28 @@ def _winding(surface: Surface, q: np.ndarray) -> np.ndarray:
     return np.asarray(bvh.winding_number(np.ascontiguousarray(q, dtype=np.float64)))
 
 
+def inside_mask(surface: Surface, q: np.ndarray, *, distance: SurfaceDistance | None = None,
+                winding=None) -> np.ndarray:
+    """(q,) bool: points inside a closed surface.
+
+    A point whose nearest surface point sees it clearly on the outer side of the nearest
+    face (``(q - c) . n > 0.5 |q - c|``) is outside; only the others get the exact
+    (generalised) winding number, which is the costly test.
+    """
+    out = np.zeros(len(q), dtype=bool)
+    if len(q) == 0:
+        return out
+    dist = distance or SurfaceDistance(surface)
+    d, fi, c = dist(q)
+    n = surface.face_normals[fi]
+    side = np.einsum("ij,ij->i", q - c, n)
+    unsure = np.flatnonzero(~((side > 0.5 * d) & (d > 1e-12)))
+    if len(unsure):
+        w = winding(q[unsure]) if winding is not None else _winding(surface, q[unsure])
+        out[unsure] = w > 0.5
+    return out
+
+
 def _clip_to_side(c: Cartilage, own: SurfaceDistance, other: SurfaceDistance, s: float,
                   iterations: int = 14) -> tuple[np.ndarray, int]:
     """Largest thickness per vertex with ``d_own - d_other <= -s`` at the top vertex."""
@@ -112,12 +134,17 @@ def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
     flag_f: list[np.ndarray] = []
     flag_a: list[np.ndarray] = []
 
-    pairs = intersecting_pairs(cf.points, cf.faces, ca.points, ca.faces)
+    # base faces lie on the bones, so only top and rim-wall faces can meet the other layer
+    # (a top face crossing the other's base is a bone penetration, checked with the bones)
+    nbf, nba = len(fem.faces), len(ace.faces)
+    sub_f, sub_a = cf.faces[nbf:], ca.faces[nba:]
+    pairs = intersecting_pairs(cf.points, sub_f, ca.points, sub_a)
     if len(pairs):
-        vf = cf.faces[pairs[:, 0]].ravel()
-        va = ca.faces[pairs[:, 1]].ravel()
+        vf = sub_f[pairs[:, 0]].ravel()
+        va = sub_a[pairs[:, 1]].ravel()
         flag_f.append(vf[vf >= pf] - pf)
         flag_a.append(va[va >= pa] - pa)
+        pairs = pairs + np.array([nbf, nba])
 
     n_inside = 0
     for me, other_closed, p, flags in ((fem, ca, pf, flag_f), (ace, cf, pa, flag_a)):
@@ -127,7 +154,7 @@ def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
         lo, hi = other_closed.bounds
         near = np.flatnonzero(np.all((q >= lo) & (q <= hi), axis=1))
         inside = np.zeros(len(q), dtype=bool)
-        inside[near] = _winding(other_closed, q[near]) > 0.5
+        inside[near] = inside_mask(other_closed, q[near])
         n_inside += int(inside.sum())
         v_in = np.flatnonzero(inside[:p])
         f_in = np.flatnonzero(inside[p:])
@@ -138,7 +165,8 @@ def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
     if pair is not None:
         for me, bone, flags in ((fem, pair.pelvis, flag_f), (ace, pair.femur, flag_a)):
             top = me.top_points
-            inside = pair.winding(bone, top) > 0.5
+            inside = inside_mask(bone, top, distance=pair.to_other(me.bone),
+                                 winding=lambda x, b=bone: pair.winding(b, x))
             n_bone += int(inside.sum())
             flags.append(np.flatnonzero(inside))
             # faces of the bone near this cartilage only

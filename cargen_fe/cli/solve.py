@@ -84,8 +84,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.done()
-    if not args.quiet and not args.json:
-        sys.stderr.write(f"{result.message}\n")
     run_info = result.to_dict()
     try:
         rs = load_results(result.feb)

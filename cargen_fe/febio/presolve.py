@@ -14,6 +14,7 @@ face matching, corner Jacobians, FEBio's auto penalty) are shared with the write
 
 from __future__ import annotations
 
+import importlib
 import logging
 from collections.abc import Sequence
 
@@ -104,9 +105,10 @@ def corner_jacobians(points: np.ndarray, cells: np.ndarray, cell_type: str) -> n
 def _cell_volumes(part: Part) -> np.ndarray:
     """Signed cell volumes: ``cargen_fe.meshing.quality.cell_metrics`` when it exists."""
     try:
-        from ..meshing.quality import cell_metrics
+        quality = importlib.import_module("cargen_fe.meshing.quality")
     except ImportError:
-        cell_metrics = None
+        quality = None
+    cell_metrics = getattr(quality, "cell_metrics", None)
     if cell_metrics is not None:
         try:
             vol = np.asarray(cell_metrics(part.points, part.cells, part.cell_type)["volume"],

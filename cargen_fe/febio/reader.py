@@ -169,8 +169,11 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
             loc = _local(best["ids"], ids)
             if loc is not None:
                 return best, setname[len(best["name"]) + 1:], loc
-        hits = [(pr, _local(pr["ids"], ids)) for pr in parts_raw]
-        hits = [(pr, loc) for pr, loc in hits if loc is not None]
+        hits = []
+        for pr in parts_raw:
+            loc = _local(pr["ids"], ids)
+            if loc is not None:
+                hits.append((pr, loc))
         if len(hits) == 1:
             return hits[0][0], setname, hits[0][1]
         return None

@@ -291,13 +291,11 @@ def classify_run(log_text: str | None = None, stdout_text: str | None = None, *,
               else np.zeros(0, dtype=np.int64))
     errors = main.errors if main else ()
     of = f" of {_fmt_t(final_time)}" if final_time is not None else ""
-    common = dict(time_reached=reached, final_time=final_time, failed_time=failed,
-                  negative_jacobians=negs, negative_jacobian_elements=neg_el, errors=errors,
-                  log=main)
-
     def outcome(status: str, message: str, reasons: tuple[str, ...] = ()) -> RunOutcome:
         return RunOutcome(status=status, message=message, exit_code=EXIT_CODES[status],
-                          reasons=reasons, **common)
+                          reasons=reasons, time_reached=reached, final_time=final_time,
+                          failed_time=failed, negative_jacobians=negs,
+                          negative_jacobian_elements=neg_el, errors=errors, log=main)
 
     if timed_out:
         limit = f" of {time_limit:g} s" if time_limit is not None else ""

@@ -58,6 +58,7 @@ __all__ = [
     "default_scenario",
     "scenario_from_dict",
     "scenario_to_dict",
+    "apply_overrides",
     "scenario_to_toml",
     "write_scenario",
 ]
@@ -79,7 +80,7 @@ PRIMARY_CHOICES = ("auto", "femur_cart", "pelvis_cart")
 
 
 def normalize_material_model(name: str) -> str:
-    """Return FEBio's material type name for a user spelling (``"neo-hookean"`` -> ``"neo-Hookean"``).
+    """FEBio's material type name for a user spelling (``neo-hookean`` -> ``neo-Hookean``).
 
     Raises
     ------
@@ -272,8 +273,9 @@ class Load:
     @property
     def vector(self) -> tuple[float, float, float]:
         """The prescribed displacement vector in mm (components rounded to 1e-15 of zero)."""
-        u = self.unit_direction
-        return tuple(0.0 if abs(c) < 1e-15 else c * self.displacement for c in u)
+        x, y, z = (0.0 if abs(c) < 1e-15 else c * self.displacement
+                   for c in self.unit_direction)
+        return (x, y, z)
 
 
 @dataclass(frozen=True)
@@ -472,6 +474,33 @@ def scenario_from_dict(data: dict[str, Any], base: Scenario | None = None) -> Sc
             merged.update(data[key])
             changes[key] = _section_from_dict(key, cls, merged)
     return dataclasses.replace(base, **changes)
+
+
+def apply_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
+    """Apply dotted overrides such as ``{"load.displacement": 0.5, "tied.type": "..."}``.
+
+    Keys are ``TABLE.KEY`` (the TOML layout) or ``name``; values are checked like TOML ones.
+
+    Examples
+    --------
+    >>> apply_overrides(Scenario(), {"materials.model": "isotropic-elastic"}).materials.model
+    'isotropic elastic'
+    """
+    data: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key == "name":
+            data["name"] = value
+            continue
+        if "." not in key:
+            raise InputError(f"scenario override {key!r}: use TABLE.KEY, e.g. load.displacement")
+        table, name = key.split(".", 1)
+        if table not in _SECTIONS:
+            raise InputError(f"scenario override {key!r}: unknown table {table!r} (tables: "
+                             f"{', '.join(_SECTIONS)})")
+        if isinstance(value, list):
+            value = list(value)
+        data.setdefault(table, {})[name] = value
+    return scenario_from_dict(data, base=scenario)
 
 
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:

@@ -26,7 +26,8 @@ domain              every element block has one domain; the domain names a block
 mat-name            ``SolidDomain mat=`` names a material *name* (not an id)
 reference           bc node sets, contact surface pairs, logfile sets defined before use
 load-controller     load controller ids run 1, 2, ...; every ``lc=`` names one
-output              logfile names unique
+ids-consecutive     node and element ids run 1, 2, ... without gaps (warning)
+output              logfile names unique; contact data only on contact surfaces (warnings)
 ==================  =========================================================================
 
 A :class:`Problem` carries the line, the message and the severity ("error" or "warning").
@@ -177,8 +178,8 @@ def validate_feb(path: str | os.PathLike[str], *, schema: bool = True,
     >>> import tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.feb"
     >>> _ = p.write_text("<febio_spec version='3.0'/>")
-    >>> [q.rule for q in validate_feb(p, schema=False)]
-    ['root', 'section-order', 'section-order']
+    >>> sorted({q.rule for q in validate_feb(p, schema=False)})
+    ['root', 'section-order']
     """
     from lxml import etree
 
@@ -218,16 +219,19 @@ class _Checker:
         self.max_node_id = 0
         self.all_nodes: np.ndarray | None = None
         self.node_sets: dict[str, np.ndarray] = {}
-        self.elem_blocks: dict[str, tuple[str, np.ndarray, np.ndarray]] = {}  # name -> type,ids,conn
+        # element block name -> (type, element ids, connectivity)
+        self.elem_blocks: dict[str, tuple[str, np.ndarray, np.ndarray]] = {}
         self.elem_sets: set[str] = set()
         self.max_elem_id = 0
         self.elem_id_blocks: list[np.ndarray] = []
         self.surfaces: dict[str, np.ndarray] = {}
         self.surface_pairs: set[str] = set()
+        self.contact_surfaces: set[str] = set()
         self.domains: dict[str, str] = {}
         self.load_controllers: list[int] = []
         self.lc_refs: list[tuple[int, int | None]] = []
         self._part_nodes: dict[str, np.ndarray] = {}
+        self.elem_lines: dict[str, int] = {}
 
     def add(self, message: str, el=None, rule: str = "", severity: str = "error",
             line: int | None = None) -> None:
@@ -359,12 +363,13 @@ def validate_tree(tree) -> list[Problem]:
             h(c, s)
         elif s.tag in SECTION_ORDER:
             c.collect_lc(s)
+    _check_consecutive(c)
     # element blocks without a domain
     if any(s.tag == "MeshDomains" for s in sections):
         for name in c.elem_blocks:
             if name not in c.domains:
                 c.add(f"element block {name!r} has no SolidDomain (FEBio needs a material for "
-                      "every domain)", None, "domain")
+                      "every domain)", None, "domain", line=c.elem_lines.get(name))
     # load controller references (LoadData comes after its users, which FEBio allows)
     known_lc = set(c.load_controllers)
     for lc, line in c.lc_refs:
@@ -372,6 +377,21 @@ def validate_tree(tree) -> list[Problem]:
             c.add(f"lc=\"{lc}\" names no load controller (defined: "
                   f"{sorted(known_lc) or 'none'})", None, "load-controller", line=line)
     return c.problems
+
+
+def _check_consecutive(c: _Checker) -> None:
+    """Warn about gaps in node and element ids (FEBio accepts them; our writer never has)."""
+    for what, blocks in (("node", c.node_ids), ("element", c.elem_id_blocks)):
+        if not blocks:
+            continue
+        ids = np.concatenate(blocks)
+        if len(ids) and (ids[0] != 1 or np.any(np.diff(ids) != 1)):
+            steps = np.flatnonzero(np.diff(ids) != 1)
+            where = (f"first at id {int(ids[steps[0]])} -> {int(ids[steps[0] + 1])}"
+                     if len(steps) else f"they start at {int(ids[0])}")
+            c.add(f"{what} ids are not consecutive from 1 ({where}); FEBio accepts this, "
+                  "but tools that index by id may not", None, "ids-consecutive",
+                  severity="warning", line=None)
 
 
 def _check_order(c: _Checker, root, sections) -> None:
@@ -490,6 +510,8 @@ def _mesh(c: _Checker, sec) -> None:
                 elif sname not in c.surfaces:
                     c.add(f"surface pair {name!r}: {role} {sname!r} is no surface defined "
                           "before it", r, "surface-pair")
+                else:
+                    c.contact_surfaces.add(sname)
 
 
 def _nodes(c: _Checker, el, node_set_names: dict[str, int]) -> None:
@@ -580,6 +602,7 @@ def _elements(c: _Checker, el) -> None:
         c.add(f"Elements {name!r}: {len(undefined)} node ids not defined in a Nodes block "
               f"before, e.g. {undefined[:5].tolist()}", el, "element-nodes")
     c.elem_blocks[name] = (etype or "", ids, conn)
+    c.elem_lines.setdefault(name, el.sourceline)
     c.elem_sets.add(name)
 
 
@@ -751,3 +774,6 @@ def _output(c: _Checker, sec) -> None:
                     c.add(f"{what}: needs a surface attribute", rec, "reference")
                 elif ref not in c.surfaces:
                     c.add(f"{what}: surface={ref!r} names no surface", rec, "reference")
+                elif "contact" in rec.get("data", "") and ref not in c.contact_surfaces:
+                    c.add(f"{what}: contact data on surface {ref!r}, which no surface pair "
+                          "uses: FEBio reports zeros there", rec, "output", severity="warning")

@@ -347,7 +347,7 @@ def _boundary(s: Scenario) -> str:
     for dof in "xyz":
         out.append(render_template("bc_prescribed.xml", name=f"femur_fixed_{dof}",
                                    node_set="femur_bone_fixed", dof=dof, lc=1, value=0))
-    for dof, u in zip("xyz", s.load.vector):
+    for dof, u in zip("xyz", s.load.vector, strict=True):
         out.append(render_template("bc_prescribed.xml", name=f"pelvis_load_{dof}",
                                    node_set="pelvis_bone_load", dof=dof, lc=1,
                                    value=float(u)))
@@ -370,6 +370,12 @@ def _output(model: str, s: Scenario) -> str:
                                 node_set="femur_bone_fixed"))
     return render_template("output.xml", compression=s.output.plot_compression,
                            logfiles="".join(logs).rstrip("\n")).rstrip("\n")
+
+
+def _default_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 
 def _model_name(path: Path) -> str:
@@ -456,6 +462,7 @@ def write_feb(parts: Sequence[Part], scenario: Scenario | None,
             warnings = [p for p in problems if p.severity != "error"]
             for w in warnings:
                 log.warning("%s: %s", path.name, w)
+        os.chmod(tmp, _default_mode())  # mkstemp makes 0600; a model is an ordinary file
     n_nodes = sum(p.n_points for p in hip.values())
     n_elem = sum(p.n_cells for p in hip.values())
     dt = time.perf_counter() - t0

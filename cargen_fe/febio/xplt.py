@@ -175,6 +175,7 @@ _DATA_REGIONS = {GLOBAL_DATA: "global", NODE_DATA: "node", ELEMENT_DATA: "domain
                  FACE_DATA: "surface", EDGE_DATA: "edge"}
 _HDR = struct.Struct("<II")
 _STR_SIZE = 64
+_ZSTEP = 1 << 22  # bytes of compressed input handed to zlib at a time
 
 
 # --- data types --------------------------------------------------------------------------
@@ -661,27 +662,27 @@ def _read_root(r: _Reader, buf, a: int, b: int) -> tuple[dict, list[DictItem]]:
 
 
 def _read_dict_item(r: _Reader, buf, a: int, b: int, region: str) -> DictItem:
-    vals = {"type": 0, "fmt": 0, "asize": 0, "name": "", "units": ""}
+    vtype = fmt = asize = 0
+    name = units = ""
     anames: list[str] = []
     for cid, p, q in r.chunks(buf, a, b, "dictionary item"):
         if cid == DIC_ITEM_TYPE:
-            vals["type"] = r.u32(buf, p, q, "dictionary item type")
+            vtype = r.u32(buf, p, q, "dictionary item type")
         elif cid == DIC_ITEM_FMT:
-            vals["fmt"] = r.u32(buf, p, q, "dictionary item format")
+            fmt = r.u32(buf, p, q, "dictionary item format")
         elif cid == DIC_ITEM_ARRAYSIZE:
-            vals["asize"] = r.u32(buf, p, q, "dictionary item array size")
+            asize = r.u32(buf, p, q, "dictionary item array size")
         elif cid == DIC_ITEM_ARRAYNAME:
             anames.append(r.fixed_string(buf, p, q))
         elif cid == DIC_ITEM_NAME:
-            name = r.fixed_string(buf, p, q)
-            vals["name"] = name.split("=", 1)[1] if "=" in name else name
+            raw = r.fixed_string(buf, p, q)
+            name = raw.split("=", 1)[1] if "=" in raw else raw  # "alias=name" as FEBio Studio
         elif cid == DIC_ITEM_UNITS:
-            vals["units"] = r.fixed_string(buf, p, q)
+            units = r.fixed_string(buf, p, q)
         else:
             r.unknown(cid, "dictionary item")
-    return DictItem(name=vals["name"], region=region, var_type=int(vals["type"]),
-                    fmt=int(vals["fmt"]), array_size=int(vals["asize"]),
-                    array_names=tuple(anames), units=vals["units"])
+    return DictItem(name=name, region=region, var_type=vtype, fmt=fmt, array_size=asize,
+                    array_names=tuple(anames), units=units)
 
 
 def _read_mesh(r: _Reader, buf, a: int, b: int) -> PlotMesh:
@@ -923,12 +924,13 @@ def _read_state(r: _Reader, buf, a: int, b: int, index: int, items: Mapping[str,
             pass
         else:
             r.unknown(cid, where)
-    frozen = {k: MappingProxyType({n: MappingProxyType(v) if isinstance(v, dict) else v
-                                   for n, v in d.items()}) for k, d in data.items()}
-    return PlotState(time=time, status=status, global_data=frozen["global"],
-                     node_data=frozen["node"], element_data=frozen["domain"],
-                     face_data=frozen["surface"], edge_data=frozen["edge"],
-                     element_status=flags)
+    def nested(d: dict) -> Mapping[str, Mapping[str, np.ndarray]]:
+        return MappingProxyType({n: MappingProxyType(v) for n, v in d.items()})
+
+    return PlotState(time=time, status=status, global_data=MappingProxyType(data["global"]),
+                     node_data=MappingProxyType(data["node"]),
+                     element_data=nested(data["domain"]), face_data=nested(data["surface"]),
+                     edge_data=nested(data["edge"]), element_status=flags)
 
 
 def _read_state_vars(r: _Reader, buf, a: int, b: int, region: str, items: list[DictItem],
@@ -1094,7 +1096,7 @@ def read_xplt(path: str | os.PathLike[str], *, states: Sequence[int] | None = No
     if mesh is None:
         raise r.fail("truncated: no mesh section")
 
-    wanted = range(len(raw_states))
+    wanted: list[int] = list(range(len(raw_states)))
     if states is not None:
         n = len(raw_states)
         sel = []
@@ -1128,16 +1130,24 @@ def _next_block(r: _Reader, mv: memoryview, pos: int, end: int, compression: int
                                  f"only {end - pos - 8} remain", pos, end)
         return mv, pos, stop, stop, True
     if compression and mv[pos] == 0x78:  # zlib header (deflate, 32K window)
+        # feed the stream piecewise: handing zlib the whole rest of the file would copy it
+        # into unused_data once per state
         d = zlib.decompressobj()
+        parts: list[bytes] = []
+        fed = pos
         try:
-            out = d.decompress(mv[pos:])
+            while not d.eof and fed < end:
+                step = min(end, fed + _ZSTEP)
+                parts.append(d.decompress(mv[fed:step]))
+                fed = step
         except zlib.error as exc:
             return _truncated(r, f"corrupt compressed block at offset {pos}: {exc}", pos, end)
         if not d.eof:
             return _truncated(r, f"compressed block at offset {pos} ends before its stream "
                                  f"does", pos, end)
-        used = (end - pos) - len(d.unused_data)
-        return out, 0, len(out), pos + used, True
+        out = parts[0] if len(parts) == 1 else b"".join(parts)
+        used = fed - len(d.unused_data)
+        return out, 0, len(out), used, True
     raise r.fail(f"unexpected data at offset {pos} (0x{cid:08x}); not a mesh or state "
                  f"section{' or zlib stream' if compression else ''}")
 

@@ -47,7 +47,8 @@ def _smooth_normals(surface: Surface, iterations: int = 2) -> np.ndarray:
 
 def principal_curvatures(surface: Surface, radius: float, *, vertices: np.ndarray | None = None,
                          samples_per_radius: float = 6.0, max_neighbours: int = 96,
-                         chunk: int = 8192) -> tuple[np.ndarray, np.ndarray]:
+                         chunk: int = 8192, at_samples: bool = True,
+                         ) -> tuple[np.ndarray, np.ndarray]:
     """Principal curvatures (1/mm) at vertices.
 
     Parameters
@@ -63,6 +64,10 @@ def principal_curvatures(surface: Surface, radius: float, *, vertices: np.ndarra
         (never finer than the mesh itself).
     max_neighbours : int
         Samples used per fit at most (the nearest ones within the ball).
+    at_samples : bool
+        Fit at the sample points only and interpolate to the vertices (inverse-distance
+        weights of the 4 nearest samples). The fit is smooth at the scale of ``radius``, so
+        this loses little and is an order of magnitude faster on fine meshes.
 
     Returns
     -------
@@ -71,13 +76,33 @@ def principal_curvatures(surface: Surface, radius: float, *, vertices: np.ndarra
     """
     pts = surface.points
     nrm = _smooth_normals(surface)
-    q_idx = np.arange(surface.n_points) if vertices is None else np.asarray(vertices)
+    q_all = np.arange(surface.n_points) if vertices is None else np.asarray(vertices)
     spacing = max(radius / samples_per_radius, 0.5 * surface.mean_edge_length)
     samp = _grid_sample(pts, spacing)
     sp_pts = pts[samp]
     sp_nrm = nrm[samp]
     tree = cKDTree(sp_pts)
-    k = int(min(max_neighbours, len(samp)))
+    if at_samples:
+        # fit at the samples near the requested vertices, then interpolate
+        dq, _ = tree.query(pts[q_all], k=1)
+        near_s = np.unique(tree.query(pts[q_all], k=4)[1].ravel())
+        k1s, k2s = _fit(pts, nrm, samp[near_s], sp_pts, sp_nrm, tree, radius,
+                        max_neighbours, chunk)
+        st = cKDTree(sp_pts[near_s])
+        d, j = st.query(pts[q_all], k=min(4, len(near_s)))
+        if d.ndim == 1:
+            d, j = d[:, None], j[:, None]
+        w = 1.0 / np.maximum(d, 1e-6) ** 2
+        w /= w.sum(axis=1, keepdims=True)
+        return (w * k1s[j]).sum(axis=1), (w * k2s[j]).sum(axis=1)
+    return _fit(pts, nrm, q_all, sp_pts, sp_nrm, tree, radius, max_neighbours, chunk)
+
+
+def _fit(pts: np.ndarray, nrm: np.ndarray, q_idx: np.ndarray, sp_pts: np.ndarray,
+         sp_nrm: np.ndarray, tree: cKDTree, radius: float, max_neighbours: int, chunk: int,
+         ) -> tuple[np.ndarray, np.ndarray]:
+    samp_n = len(sp_pts)
+    k = int(min(max_neighbours, samp_n))
     k1 = np.zeros(len(q_idx))
     k2 = np.zeros(len(q_idx))
     for s in range(0, len(q_idx), chunk):

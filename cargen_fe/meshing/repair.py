@@ -73,6 +73,8 @@ class RepairReport:
     intersections_after: int
     slivers_before: int  # free faces with a minimum angle below ``sliver_angle``
     slivers_after: int
+    creases_before: int  # convex edges sharper than ``crease_angle``
+    creases_after: int
     min_angle_before: float  # over free faces, degrees
     min_angle_after: float
     n_collapses: int
@@ -90,7 +92,8 @@ class RepairReport:
         return (f"self-intersecting pairs {self.intersections_before} -> "
                 f"{self.intersections_after}, slivers {self.slivers_before} -> "
                 f"{self.slivers_after} (min angle {self.min_angle_before:.2f} -> "
-                f"{self.min_angle_after:.2f} deg), {self.n_collapses} collapses, "
+                f"{self.min_angle_after:.2f} deg), sharp creases {self.creases_before} -> "
+                f"{self.creases_after}, {self.n_collapses} collapses, "
                 f"{self.n_flips} flips, {self.n_vertices_moved} vertices moved "
                 f"(max {self.max_displacement:.3f} mm), {self.n_vertices_removed} removed")
 
@@ -157,8 +160,12 @@ class _Mesh:
         return n, triangle_min_angles(pts, tris)
 
     # ---- operations
-    def collapse(self, u: int, v: int) -> bool:
-        """Merge v into u (or u into v if u is locked). Returns True when done."""
+    def collapse(self, u: int, v: int, angle_floor: float = 180.0) -> bool:
+        """Merge v into u (or u into v if u is locked). Returns True when done.
+
+        Accepted when no face flips by more than 60 degrees and the worst angle of the new
+        faces is not below the worst before, or not below ``angle_floor``.
+        """
         if self.locked[u] and self.locked[v]:
             return False
         if self.locked[v]:
@@ -192,7 +199,7 @@ class _Mesh:
         cosang = np.einsum("ij,ij->i", n_new, n_old) / np.maximum(nn * no, 1e-300)
         if np.any(cosang < 0.5):
             return False
-        if a_new.min() < min(a_old.min(), a_del.min()):
+        if a_new.min() < min(a_old.min(), a_del.min()) and a_new.min() < angle_floor:
             return False
         # apply
         self.f[changed] = new
@@ -306,6 +313,30 @@ def _fix_slivers(m: _Mesh, angle: float, passes: int = 4) -> None:
             return
 
 
+def _collapse_short(m: _Mesh, min_len: float, angle: float, passes: int = 4) -> None:
+    """Collapse free edges shorter than ``min_len`` (tiny faces left by segmentation)."""
+    for _ in range(passes):
+        alive = m.faces_alive()
+        f = m.f[alive]
+        e = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]),
+                              axis=1), axis=0)
+        e = e[~(m.locked[e[:, 0]] & m.locked[e[:, 1]])]
+        ln = np.linalg.norm(m.p[e[:, 0]] - m.p[e[:, 1]], axis=1)
+        short = np.flatnonzero(ln < min_len)
+        if not len(short):
+            return
+        done = 0
+        for k in short[np.argsort(ln[short])].tolist():
+            u, v = int(e[k, 0]), int(e[k, 1])
+            if not m.vf[u] or not m.vf[v]:
+                continue  # merged away in this pass
+            if np.linalg.norm(m.p[u] - m.p[v]) >= min_len:
+                continue
+            done += m.collapse(u, v, angle_floor=angle)
+        if not done:
+            return
+
+
 def _smooth(m: _Mesh, verts: np.ndarray, iterations: int, tangential: bool) -> None:
     """Taubin (lambda/mu) smoothing of ``verts`` (free vertices only)."""
     verts = verts[~m.locked[verts]]
@@ -332,6 +363,41 @@ def _rings(m: _Mesh, seeds: np.ndarray, k: int) -> np.ndarray:
     for _ in range(k):
         mask |= (adj @ mask.astype(np.float64)) > 0
     return np.flatnonzero(mask)
+
+
+def _sharp_edges(m: _Mesh, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """Convex surface edges whose interior dihedral angle is below ``angle`` (degrees).
+
+    Any tet at such an edge has a dihedral angle no larger than the crease's. Returns the
+    edges ``(e, 2)`` and their vertices.
+    """
+    alive = m.faces_alive()
+    f = m.f[alive]
+    if not len(f) or angle <= 0:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    he = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    fid = np.tile(np.arange(len(f)), 3)
+    key = np.sort(he, axis=1)
+    k1 = key[:, 0] * np.int64(len(m.p)) + key[:, 1]
+    order = np.argsort(k1, kind="stable")
+    ks = k1[order]
+    same = np.flatnonzero(ks[1:] == ks[:-1])
+    fa, fb = fid[order[same]], fid[order[same + 1]]
+    edge = key[order[same]]
+    p = m.p
+    na = np.cross(p[f[fa, 1]] - p[f[fa, 0]], p[f[fa, 2]] - p[f[fa, 0]])
+    nb = np.cross(p[f[fb, 1]] - p[f[fb, 0]], p[f[fb, 2]] - p[f[fb, 0]])
+    la = np.linalg.norm(na, axis=1)
+    lb = np.linalg.norm(nb, axis=1)
+    ok = (la > 0) & (lb > 0)
+    cosang = np.einsum("ij,ij->i", na, nb) / np.where(ok, la * lb, 1.0)
+    opp_b = f[fb].sum(axis=1) - edge.sum(axis=1)
+    side = np.einsum("ij,ij->i", p[opp_b] - p[edge[:, 0]], na)
+    between = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))
+    interior = np.where(side <= 0, 180.0 - between, 180.0 + between)
+    sharp = ok & (interior < angle)
+    e = edge[sharp]
+    return e, np.unique(e)
 
 
 def _intersections(m: _Mesh, known: np.ndarray | None = None) -> np.ndarray:
@@ -361,7 +427,9 @@ def _intersections(m: _Mesh, known: np.ndarray | None = None) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- entry point
 def repair_surface(surface: Surface, protected_faces: np.ndarray | None = None, *,
-                   sliver_angle: float = 10.0, max_rounds: int = 8,
+                   sliver_angle: float = 10.0, crease_angle: float = 30.0,
+                   short_edge: float = 0.2,
+                   max_rounds: int = 8,
                    verify: bool = False, name: str | None = None) -> RepairResult:
     """Remove self-intersections and sliver triangles outside ``protected_faces``.
 
@@ -374,6 +442,12 @@ def repair_surface(surface: Surface, protected_faces: np.ndarray | None = None, 
         cartilage footprint.
     sliver_angle : float
         Free triangles with a smaller minimum angle (degrees) are improved.
+    short_edge : float
+        Free edges shorter than this fraction of the median edge length are collapsed
+        (clusters of tiny faces make TetGen grade badly); 0 switches it off.
+    crease_angle : float
+        Convex edges whose interior dihedral angle (degrees) is smaller are smoothed: every
+        tet at such an edge would have a dihedral angle at most this small.
     max_rounds : int
         Rounds of sliver fixing + intersection smoothing.
     verify : bool
@@ -404,33 +478,37 @@ def repair_surface(surface: Surface, protected_faces: np.ndarray | None = None, 
     slivers_before = int((ang0 < sliver_angle).sum())
     pairs = _intersections(m)
     inter_before = len(pairs)
+    creases_before = len(_sharp_edges(m, crease_angle)[0])
     rounds = 0
     ring = 2
+    min_len = short_edge * float(np.median(surface.edge_lengths)) if short_edge > 0 else 0.0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 - rounds is reported
+        if min_len > 0:
+            _collapse_short(m, min_len, sliver_angle)
         _fix_slivers(m, sliver_angle)
         pairs = _intersections(m, pairs)
-        if not len(pairs):
-            alive = m.faces_alive()
-            free = alive[~m.locked_face[alive]]
-            if not len(free) or triangle_min_angles(m.p, m.f[free]).min() >= sliver_angle:
-                break
-            # remaining slivers: tangential smoothing around them, then check again
-            ang = triangle_min_angles(m.p, m.f[free])
-            seeds = np.unique(m.f[free[ang < sliver_angle]])
-            _smooth(m, _rings(m, seeds, 1), 3, tangential=True)
-            pairs = _intersections(m, pairs)
-            if len(pairs):
-                continue
-            ang = triangle_min_angles(m.p, m.f[free])
-            if ang.min() >= sliver_angle or rounds >= 3:
-                break
+        if len(pairs):
+            if np.all(m.locked_face[pairs]):
+                raise MeshingError(f"{label}: {len(pairs)} self-intersecting face pairs lie in "
+                                   "the protected footprint; repair the bone before choosing it")
+            seeds = np.unique(m.f[pairs.ravel()])
+            _smooth(m, _rings(m, seeds, ring), 3, tangential=False)
+            ring += 1
             continue
-        if np.all(m.locked_face[pairs]):
-            raise MeshingError(f"{label}: {len(pairs)} self-intersecting face pairs lie in the "
-                               "protected footprint; repair the bone before choosing it")
-        seeds = np.unique(m.f[pairs.ravel()])
-        _smooth(m, _rings(m, seeds, ring), 3, tangential=False)
-        ring += 1
+        # no intersections: smooth what is left of slivers (tangentially) and sharp creases
+        alive = m.faces_alive()
+        free = alive[~m.locked_face[alive]]
+        ang = triangle_min_angles(m.p, m.f[free])
+        sliver_seeds = np.unique(m.f[free[ang < sliver_angle]])
+        sliver_seeds = sliver_seeds[~m.locked[sliver_seeds]]
+        crease_seeds = _sharp_edges(m, crease_angle)[1]
+        crease_seeds = crease_seeds[~m.locked[crease_seeds]]
+        if not len(sliver_seeds) and not len(crease_seeds):
+            break
+        if len(sliver_seeds):
+            _smooth(m, _rings(m, sliver_seeds, 1), 3, tangential=True)
+        if len(crease_seeds):
+            _smooth(m, _rings(m, crease_seeds, 1), 3, tangential=False)
     pairs = _intersections(m, pairs)
     if verify:
         pairs = _intersections(m)
@@ -465,6 +543,8 @@ def repair_surface(surface: Surface, protected_faces: np.ndarray | None = None, 
         intersections_after=0,
         slivers_before=slivers_before,
         slivers_after=int((ang1 < sliver_angle).sum()),
+        creases_before=creases_before,
+        creases_after=len(_sharp_edges(m, crease_angle)[0]),
         min_angle_before=float(ang0.min()) if len(ang0) else 180.0,
         min_angle_after=float(ang1.min()) if len(ang1) else 180.0,
         n_collapses=m.n_collapses,

@@ -137,7 +137,7 @@ def _surface_vtu(plot: PlotFile, k: int, surfs, path: Path) -> Path | None:
     cell_data: dict[str, list[np.ndarray]] = {
         "surface_id": [np.full(s.n_faces, s.surface_id, np.int32) for s in surfs]}
     for var, per in st.face_data.items():
-        blocks = []
+        blocks: list[np.ndarray | None] = []
         any_item = False
         for s in surfs:
             a = per.get(s.name)

@@ -235,6 +235,7 @@ def read_feb_info(path: str | os.PathLike[str]) -> FebInfo:
         if pair and pair in pairs:
             prim, sec = pairs[pair]
         contacts.append(ContactSpec(name=name, type=ctype, primary=prim, secondary=sec))
+    final: float | None
     if times:
         final = float(sum(times))
     else:

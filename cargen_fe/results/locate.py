@@ -113,11 +113,13 @@ def load_results(path: str | os.PathLike[str]) -> ResultSet:
     notes: list[str] = []
     info = read_feb_info(feb) if feb is not None else None
     log_path = info.log_file if info is not None else base.with_suffix(".log")
-    stdout_path = folder / f"{stem}.stdout.txt"
     log_text = log_path.read_text(encoding="utf-8", errors="replace") \
         if log_path.is_file() else None
-    out_text = stdout_path.read_text(encoding="utf-8", errors="replace") \
-        if stdout_path.is_file() else None
+    out_text = None
+    for name in (f"{stem}.stdout.txt", f"{stem}.stdout"):  # the runner's, a shell redirect
+        if (folder / name).is_file():
+            out_text = (folder / name).read_text(encoding="utf-8", errors="replace")
+            break
     outcome = None
     if log_text is not None or out_text is not None:
         outcome = classify_run(log_text, out_text,

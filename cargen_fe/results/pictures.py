@@ -18,6 +18,7 @@ import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -132,7 +133,7 @@ def _pv_render(mesh, scalars: str, title: str, bar: str, path: Path, clim) -> No
     import pyvista
 
     pyvista.OFF_SCREEN = True
-    p = pyvista.Plotter(off_screen=True, window_size=(1200, 900))
+    p: Any = pyvista.Plotter(off_screen=True, window_size=[1200, 900])
     try:
         p.set_background("white")
         p.add_mesh(mesh, scalars=scalars, cmap="viridis", clim=clim, show_edges=True,

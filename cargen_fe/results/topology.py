@@ -11,7 +11,7 @@ import numpy as np
 __all__ = ["element_faces", "face_neighbours", "boundary_faces"]
 
 # faces of each element family as local corner indices, outward for FEBio's node order
-_FACES = {
+_FACES: dict[str, list[tuple[int, ...]]] = {
     "tet": [(0, 1, 3), (1, 2, 3), (0, 3, 2), (0, 2, 1)],
     "hex": [(0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7), (0, 3, 2, 1),
             (4, 5, 6, 7)],

@@ -1,0 +1,381 @@
+"""The FEBio 4.0 writer, reader, pre-solve checks and the ``feb`` subcommand."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from cargen_fe.errors import InputError, ValidationError
+from cargen_fe.febio import presolve, writer
+from cargen_fe.febio.presolve import (
+    check_inverted,
+    check_penetration,
+    check_surface_orientation,
+    corner_jacobians,
+    presolve_checks,
+)
+from cargen_fe.febio.reader import read_feb_parts
+from cargen_fe.febio.scenario import Scenario, apply_overrides
+from cargen_fe.febio.validate import feb_schema, validate_feb
+from cargen_fe.febio.writer import blocks_parts, logfile_names, write_feb
+from cargen_fe.part import Part
+
+GOLDEN = Path(__file__).parent / "golden" / "blocks_1x1.feb"
+
+
+def _parse(path):
+    return etree.parse(str(path), etree.XMLParser(remove_comments=True, remove_blank_text=True))
+
+
+def _by_name(parts):
+    return {p.name: p for p in parts}
+
+
+def _replace(part: Part, **kw) -> Part:
+    return dataclasses.replace(part, **kw)
+
+
+# ---------------------------------------------------------------------------- golden file
+def _numbers(text: str):
+    try:
+        return np.array([float(x) for x in text.split(",")])
+    except ValueError:
+        return None
+
+
+def _assert_same_tree(a, b, where="febio_spec"):
+    assert a.tag == b.tag, f"{where}: <{a.tag}> != <{b.tag}>"
+    assert dict(a.attrib) == dict(b.attrib), f"{where}/{a.tag}: attributes differ"
+    ta, tb = (a.text or "").strip(), (b.text or "").strip()
+    na, nb = _numbers(ta), _numbers(tb)
+    if na is not None and nb is not None and len(na) == len(nb):
+        np.testing.assert_allclose(na, nb, rtol=1e-12, atol=0, err_msg=f"{where}/{a.tag}")
+    else:
+        assert ta == tb, f"{where}/{a.tag}: text {ta!r} != {tb!r}"
+    ca, cb = list(a), list(b)
+    assert [c.tag for c in ca] == [c.tag for c in cb], f"{where}/{a.tag}: children differ"
+    for x, y in zip(ca, cb, strict=True):
+        _assert_same_tree(x, y, f"{where}/{a.tag}")
+
+
+def test_golden_file_structure(tmp_path):
+    """The small block model equals the reviewed golden file (XML tree, numbers to 1e-12)."""
+    out = tmp_path / "blocks_1x1.feb"
+    write_feb(blocks_parts(n=(1, 1), layers=(1, 1, 1, 1)), None, out)
+    if os.environ.get("CARGEN_REGEN_GOLDEN"):
+        GOLDEN.write_bytes(out.read_bytes())
+    _assert_same_tree(_parse(out).getroot(), _parse(GOLDEN).getroot())
+
+
+def test_golden_file_is_valid():
+    assert validate_feb(GOLDEN) == []
+
+
+# ---------------------------------------------------------------------------- writing
+@pytest.mark.parametrize("cell_type", ["tet4", "penta6"])
+def test_written_model_passes_schema_and_rules(tmp_path, cell_type):
+    out = tmp_path / "model.feb"
+    res = write_feb(blocks_parts(cell_type=cell_type), None, out)
+    assert res.path == out and out.is_file()
+    assert feb_schema().validate(_parse(out)), feb_schema().error_log
+    assert validate_feb(out) == []
+    assert res.n_nodes == 192
+    root = _parse(out).getroot()
+    assert [s.tag for s in root] == ["Module", "Control", "Material", "Mesh", "MeshDomains",
+                                     "Boundary", "Contact", "LoadData", "Output"]
+    assert {e.get("type") for e in root.iter("Elements")} == {cell_type}
+
+
+def test_read_back_equals_input_exactly(tmp_path):
+    rng = np.random.default_rng(7)
+    parts = [_replace(p, points=p.points * np.pi + rng.normal(0, 1e-3, p.points.shape))
+             for p in blocks_parts(n=(2, 3), cell_type="penta6")]
+    out = tmp_path / "m.feb"
+    write_feb(parts, None, out)
+    back = read_feb_parts(out)
+    assert [p.name for p in back] == [p.name for p in parts]
+    for a, b in zip(parts, back, strict=True):
+        assert (a.role, a.cell_type) == (b.role, b.cell_type)
+        assert np.array_equal(a.points, b.points), a.name  # bit for bit (%.17g)
+        assert np.array_equal(a.cells, b.cells)
+        assert set(a.surfaces) == set(b.surfaces)
+        for k in a.surfaces:
+            assert np.array_equal(a.surfaces[k], b.surfaces[k])
+        assert set(a.node_sets) == set(b.node_sets)
+        for k in a.node_sets:
+            assert np.array_equal(a.node_sets[k], b.node_sets[k])
+
+
+def test_read_fixture_parts(febio_fixtures):
+    parts = read_feb_parts(febio_fixtures / "blocks_tied_sliding" / "model_small.feb")
+    p = _by_name(parts)
+    assert list(p) == ["femur_bone", "femur_cart", "pelvis_cart", "pelvis_bone"]
+    assert p["femur_cart"].role == "cartilage" and p["femur_bone"].role == "bone"
+    assert set(p["femur_cart"].surfaces) == {"bottom", "top"}
+    assert len(p["femur_bone"].node_sets["femur_distal"]) == 16
+    assert all(not check_inverted(q) and not check_surface_orientation(q) for q in parts)
+
+
+def test_names_contacts_and_boundary(tmp_path):
+    out = tmp_path / "hip.feb"
+    res = write_feb(blocks_parts(), None, out)
+    root = _parse(out).getroot()
+    surfaces = [s.get("name") for s in root.iter("Surface")]
+    assert surfaces == ["femur_bone_footprint", "femur_cart_base", "femur_cart_top",
+                        "pelvis_cart_base", "pelvis_cart_top", "pelvis_bone_footprint"]
+    assert [s.get("name") for s in root.iter("NodeSet")] == ["femur_bone_fixed",
+                                                            "pelvis_bone_load"]
+    pairs = {sp.get("name"): (sp.findtext("primary"), sp.findtext("secondary"))
+             for sp in root.iter("SurfacePair")}
+    assert pairs["femur_tie"] == ("femur_cart_base", "femur_bone_footprint")
+    assert pairs["pelvis_tie"] == ("pelvis_cart_base", "pelvis_bone_footprint")
+    assert pairs["joint"] == (res.sliding_primary, res.sliding_secondary)
+    assert [d.get("mat") for d in root.iter("SolidDomain")] == ["bone", "cartilage",
+                                                               "cartilage", "bone"]
+    bcs = root.findall("Boundary/bc")
+    assert all(b.get("type") == "prescribed displacement" for b in bcs)
+    fixed = {b.findtext("dof"): float(b.findtext("value")) for b in bcs
+             if b.get("node_set") == "femur_bone_fixed"}
+    assert fixed == {"x": 0.0, "y": 0.0, "z": 0.0}
+    load = {b.findtext("dof"): float(b.findtext("value")) for b in bcs
+            if b.get("node_set") == "pelvis_bone_load"}
+    assert load == {"x": 0.0, "y": 0.0, "z": -1.0}
+    assert all(b.find("value").get("lc") == "1" for b in bcs)
+    sliding = root.find("Contact/contact[@name='joint']")
+    assert sliding.findtext("laugon") == "AUGLAG" and sliding.findtext("fric_coeff") == "0"
+    files = [r.get("file") for r in root.iter() if r.get("file")]
+    assert sorted(files) == sorted(logfile_names("hip").values())
+    assert "hip_reaction.txt" in files and "hip_stress_femur_cart.txt" in files
+    react = root.find("Output/logfile/node_data")
+    assert react.get("data") == "ux;uy;uz;Rx;Ry;Rz" and react.get("node_set") == "femur_bone_fixed"
+    plot = [v.get("type") for v in root.iter("var")]
+    for v in ("displacement", "stress", "contact pressure", "contact gap", "reaction forces"):
+        assert v in plot
+
+
+def test_scenario_choices_reach_the_file(tmp_path):
+    s = apply_overrides(Scenario(), {
+        "materials.model": "isotropic-elastic", "tied.type": "tied-facet-on-facet",
+        "sliding.type": "sliding-facet-on-facet", "load.displacement": 0.5,
+        "load.direction": [1.0, 1.0, 0.0], "solver.qn_method": "full Newton"})
+    out = tmp_path / "m.feb"
+    write_feb(blocks_parts(), s, out)
+    assert validate_feb(out) == []
+    root = _parse(out).getroot()
+    assert {m.get("type") for m in root.iter("material")} == {"isotropic elastic"}
+    tied = root.find("Contact/contact[@name='femur_tie']")
+    assert tied.get("type") == "tied-facet-on-facet"
+    assert tied.find("search_tolerance") is not None and tied.find("search_tol") is None
+    # absolute penalty: 5 x FEBio's auto penalty M A / V of the cartilage facets
+    assert float(tied.findtext("penalty")) > 100.0
+    assert root.find("Contact/contact[@name='joint']").get("type") == "sliding-facet-on-facet"
+    load = {b.findtext("dof"): float(b.findtext("value")) for b in root.iter("bc")
+            if b.get("node_set") == "pelvis_bone_load"}
+    assert load["x"] == pytest.approx(0.5 / np.sqrt(2)) == pytest.approx(load["y"])
+    assert load["z"] == 0.0
+    assert root.find(".//qn_method").get("type") == "full Newton"
+
+
+def test_auto_primary_is_the_smaller_articulating_surface():
+    parts = _by_name(blocks_parts(n=(2, 2)))
+    assert writer.sliding_pair(parts, Scenario()) == ("pelvis_cart", "femur_cart")  # tie
+    fc = parts["femur_cart"]
+    top = fc.surfaces["top"][: len(fc.surfaces["top"]) // 2]
+    parts["femur_cart"] = _replace(fc, surfaces={**fc.surfaces, "top": top})
+    assert writer.sliding_pair(parts, Scenario())[0] == "femur_cart"
+    forced = apply_overrides(Scenario(), {"sliding.primary": "pelvis_cart"})
+    assert writer.sliding_pair(parts, forced)[0] == "pelvis_cart"
+
+
+def test_missing_parts_and_surfaces_are_named(tmp_path):
+    parts = blocks_parts()
+    with pytest.raises(InputError, match="missing pelvis_bone"):
+        write_feb(parts[:3], None, tmp_path / "m.feb")
+    fc = parts[1]
+    bad = [parts[0], _replace(fc, surfaces={"base": fc.surfaces["base"]}), *parts[2:]]
+    with pytest.raises(InputError, match="femur_cart: no surface 'top'"):
+        write_feb(bad, None, tmp_path / "m.feb")
+    with pytest.raises(InputError, match="model name"):
+        write_feb(parts, None, tmp_path / "bad name.feb")
+    assert not list(tmp_path.iterdir())
+
+
+def test_failed_validation_leaves_no_file(tmp_path, monkeypatch):
+    from cargen_fe.febio.validate import Problem
+
+    monkeypatch.setattr(writer, "validate_feb", lambda p: [Problem("broken", line=3)])
+    out = tmp_path / "m.feb"
+    with pytest.raises(ValidationError, match="broken"):
+        write_feb(blocks_parts(), None, out)
+    assert not list(tmp_path.iterdir())
+
+
+def test_floats_are_written_exactly(tmp_path):
+    parts = blocks_parts(n=(1, 1), layers=(1, 1, 1, 1))
+    p0 = parts[0]
+    pts = p0.points.copy()
+    pts[0] = [0.1, 1 / 3, -2.5e-17]
+    parts[0] = _replace(p0, points=pts)
+    out = tmp_path / "m.feb"
+    write_feb(parts, None, out)
+    text = out.read_text(encoding="latin-1")
+    assert '<node id="1">0.10000000000000001,0.33333333333333331,-2.4999999999999999e-17' in text
+    assert np.array_equal(read_feb_parts(out)[0].points, pts)
+
+
+# ---------------------------------------------------------------------------- pre-solve
+def test_presolve_clean_model_has_only_the_displacement_warning():
+    findings = presolve_checks(blocks_parts())
+    assert [f.rule for f in findings] == ["displacement"]
+    assert findings[0].severity == "warning"
+    assert "33 %" in findings[0].message and "3.00 mm" in findings[0].message
+    small = apply_overrides(Scenario(), {"load.displacement": 0.2})
+    assert presolve_checks(blocks_parts(), small) == []
+
+
+def test_presolve_finds_inverted_elements():
+    fc = blocks_parts()[1]
+    cells = fc.cells.copy()
+    cells[5] = cells[5][[0, 2, 1, 3]]
+    bad = _replace(fc, cells=cells)
+    found = check_inverted(bad)
+    assert len(found) == 1 and found[0].rule == "inverted-elements"
+    assert "1 of 108" in found[0].message
+    assert corner_jacobians(fc.points, fc.cells, "tet4").min() > 0
+
+
+def test_penta6_convention_is_positive_in_febio():
+    """Bottom 0,1,2 counter-clockwise seen from the top 3,4,5 (3 above 0): all corner
+    Jacobians positive with FEBio's penta6 shape functions."""
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1.0]])
+    cells = np.array([[0, 1, 2, 3, 4, 5]])
+    assert (corner_jacobians(pts, cells, "penta6") > 0).all()
+    assert (corner_jacobians(pts, cells[:, [0, 2, 1, 3, 5, 4]], "penta6") < 0).all()
+    fc = blocks_parts(cell_type="penta6")[1]
+    assert check_inverted(fc) == [] and check_surface_orientation(fc) == []
+
+
+def test_presolve_finds_flipped_surfaces():
+    fc = blocks_parts()[1]
+    flipped = _replace(fc, surfaces={**fc.surfaces, "top": fc.surfaces["top"][:, ::-1]})
+    found = check_surface_orientation(flipped)
+    assert len(found) == 1 and "point into the part" in found[0].message
+    assert "top" in found[0].message
+
+
+def test_presolve_finds_penetration():
+    parts = blocks_parts()
+    pc = parts[2]
+    shifted = _replace(pc, points=pc.points - [0.0, 0.0, 0.05])
+    found = check_penetration(parts[1], shifted)
+    assert len(found) == 1 and found[0].severity == "error"
+    assert "0.05" in found[0].message
+    assert check_penetration(parts[1], parts[2]) == []  # touching is not penetrating
+    gap = blocks_parts(gap=0.01)
+    assert check_penetration(gap[1], gap[2]) == []
+
+
+def test_presolve_uses_quality_volumes_when_available(monkeypatch):
+    calls = []
+    mod = types.ModuleType("cargen_fe.meshing.quality")
+
+    def cell_metrics(points, cells, cell_type):
+        calls.append(cell_type)
+        return {"volume": -np.ones(len(cells))}
+
+    mod.cell_metrics = cell_metrics
+    monkeypatch.setitem(sys.modules, "cargen_fe.meshing.quality", mod)
+    assert check_inverted(blocks_parts()[0])  # the (fake) quality volumes say inverted
+    assert calls == ["tet4"]
+
+
+# ---------------------------------------------------------------------------- CLI
+def _fake_store(monkeypatch, parts):
+    mod = types.ModuleType("cargen_fe.meshing.store")
+    mod.read_parts = lambda mesh_dir: list(parts)
+    monkeypatch.setitem(sys.modules, "cargen_fe.meshing.store", mod)
+
+
+def test_cli_feb_writes_model_and_scenario(tmp_path, monkeypatch, capsys):
+    from cargen_fe.cli import main
+
+    _fake_store(monkeypatch, blocks_parts())
+    out = tmp_path / "out" / "model.feb"
+    code = main(["feb", str(tmp_path), "-o", str(out), "--displacement", "0.3",
+                 "--direction", "0", "0", "-2", "--material", "isotropic-elastic",
+                 "--tied", "tied-facet-on-facet", "--sliding", "sliding-facet-on-facet"])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert f"wrote {out}" in printed and "model_reaction.txt" in printed
+    assert validate_feb(out) == []
+    sc = out.with_name("model.scenario.toml")
+    from cargen_fe.febio.scenario import load_scenario
+
+    s = load_scenario(sc)
+    assert s.load.displacement == 0.3 and s.materials.model == "isotropic elastic"
+    assert s.tied.type == "tied-facet-on-facet" and s.sliding.type == "sliding-facet-on-facet"
+
+
+def test_cli_feb_refuses_inverted_mesh(tmp_path, monkeypatch, capsys):
+    from cargen_fe.cli import main
+
+    parts = blocks_parts()
+    fc = parts[1]
+    cells = fc.cells.copy()
+    cells[0] = cells[0][[1, 0, 2, 3]]
+    parts[1] = _replace(fc, cells=cells)
+    _fake_store(monkeypatch, parts)
+    out = tmp_path / "model.feb"
+    assert main(["feb", str(tmp_path), "-o", str(out)]) == 1
+    assert not out.exists()
+    assert "pre-solve" in capsys.readouterr().out
+    assert main(["feb", str(tmp_path), "-o", str(out), "--force", "-q"]) == 1
+    assert out.exists()
+
+
+def test_cli_feb_with_the_real_mesh_store(tmp_path):
+    store = pytest.importorskip("cargen_fe.meshing.store",
+                                reason="cargen_fe.meshing.store (meshing stage) not written yet")
+    write = getattr(store, "write_parts", None)
+    if write is None:
+        pytest.skip("cargen_fe.meshing.store has no write_parts to build a MESH_DIR")
+    from cargen_fe.cli import main
+
+    mesh_dir = tmp_path / "mesh"
+    write(blocks_parts(cell_type="penta6"), mesh_dir)
+    out = tmp_path / "model.feb"
+    assert main(["feb", str(mesh_dir), "-o", str(out), "--displacement", "0.2", "-q"]) == 0
+    assert validate_feb(out) == []
+    assert len(read_feb_parts(out)) == 4
+
+
+# ---------------------------------------------------------------------------- FEBio
+@pytest.mark.needs_febio
+def test_febio_solves_the_written_blocks(tmp_path):
+    try:
+        from cargen_fe.febio.runner import find_febio
+
+        exe = str(find_febio())
+    except Exception:
+        import shutil
+
+        exe = os.environ.get("FEBIO_PATH") or shutil.which("febio4")
+    s = apply_overrides(Scenario(), {"load.displacement": 0.2, "control.time_steps": 10,
+                                     "control.dtmax": 0.1})
+    out = tmp_path / "blocks.feb"
+    write_feb(blocks_parts(), s, out)
+    proc = subprocess.run([exe, "-i", out.name, "-nosplash", "-silent"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    log = (tmp_path / "blocks.log").read_text(errors="replace")
+    assert re.search(r"N O R M A L\s+T E R M I N A T I O N", log), log[-2000:] + proc.stdout
+    assert (tmp_path / "blocks_reaction.txt").is_file()
+    assert presolve is not None
