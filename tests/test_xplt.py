@@ -288,6 +288,19 @@ def test_unknown_chunks_are_skipped_with_a_warning(tmp_path, caplog):
     assert caplog.text.count("0x0bbb0002") == 1  # warned once, not once per state
 
 
+def test_unknown_top_level_chunk_is_skipped(tmp_path, caplog):
+    path, *_ = _cube_model(tmp_path)
+    with open(path, "ab") as fh:  # e.g. a future section appended after the states
+        fh.write(chunk(0x03000000, b"\0" * 12))
+    with caplog.at_level(logging.WARNING):
+        p = read_xplt(path)
+    assert p.n_states == 3 and "0x03000000" in caplog.text
+    with open(path, "ab") as fh:
+        fh.write(b"garbage!" * 4)
+    with pytest.raises(ResultsError, match="unexpected data at offset"):
+        read_xplt(path)
+
+
 def test_wrong_data_size_is_an_error(tmp_path):
     pts, tets = block_tets(1, 1, 1)
     path = write_xplt(tmp_path / "bad.xplt", pts, [("d", "tet4", 1, np.arange(1, 7), tets)],

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..errors import ValidationError
+from ..errors import InputError, ValidationError
 from ._common import add_output_flags, emit, say
 
 HELP = "write the FEBio 4.0 model (.feb) of a meshed hip"
@@ -61,7 +61,12 @@ def run(args: argparse.Namespace) -> int:
     from ..febio.presolve import presolve_checks
     from ..febio.scenario import apply_overrides, load_scenario, write_scenario
     from ..febio.writer import write_feb
-    from ..meshing.store import read_parts
+
+    try:
+        from ..meshing.store import read_parts
+    except ImportError as exc:  # the meshing stage's reader is another module
+        raise InputError("cannot read MESH_DIR: the meshing stage's reader "
+                         f"(cargen_fe.meshing.store.read_parts) is not available: {exc}") from exc
 
     scenario = load_scenario(args.scenario)
     over = overrides_from_args(args)

@@ -8,14 +8,13 @@ Exit code: 0 results fine, 1 the run ended abnormally, 2 bad input.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from ..febio.runner import EXIT_CODES
 from ..results.locate import load_results
 from ..results.outputs import Outputs, summarise_results, write_outputs
 from ..results.summary import ResultsSummary
-from ..results.tables import format_table
+from ..results.tables import format_table, summary_json
 
 __all__ = ["add_parser", "run", "add_output_arguments", "emit", "exit_code_for"]
 
@@ -58,10 +57,8 @@ def exit_code_for(summary: ResultsSummary) -> int:
 def emit(summary: ResultsSummary, outputs: Outputs | None, args: argparse.Namespace) -> None:
     """Print the JSON or the table (nothing with ``--quiet``)."""
     if args.json:
-        d = summary.to_dict()
-        if outputs is not None:
-            d["outputs"] = outputs.to_dict()
-        sys.stdout.write(json.dumps(d, indent=2, allow_nan=False) + "\n")
+        extra = {"outputs": outputs.to_dict()} if outputs is not None else None
+        sys.stdout.write(summary_json(summary, extra))
         return
     if args.quiet:
         return

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from .._atomic import write_text_atomic
-from ..errors import InputError
+from ..errors import InputError, ValidationError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -583,5 +583,12 @@ def scenario_to_toml(scenario: Scenario) -> str:
 
 
 def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
-    """Write the scenario as TOML (atomically) and return the path."""
-    return write_text_atomic(path, scenario_to_toml(scenario))
+    """Write the scenario as TOML (atomically) and return the path.
+
+    The text is read back before it is written: a scenario that would not load back equal
+    raises :class:`~cargen_fe.errors.ValidationError` and nothing is written.
+    """
+    text = scenario_to_toml(scenario)
+    if scenario_from_dict(tomllib.loads(text)) != scenario:
+        raise ValidationError(f"{path}: the scenario TOML does not read back equal; not written")
+    return write_text_atomic(path, text)

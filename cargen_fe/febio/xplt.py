@@ -1148,6 +1148,8 @@ def _next_block(r: _Reader, mv: memoryview, pos: int, end: int, compression: int
         out = parts[0] if len(parts) == 1 else b"".join(parts)
         used = fed - len(d.unused_data)
         return out, 0, len(out), used, True
+    if pos + 8 + size <= end and cid >> 24 in (0x01, 0x02, 0x03):
+        return mv, pos, pos + 8 + size, pos + 8 + size, True  # unknown chunk: caller warns
     raise r.fail(f"unexpected data at offset {pos} (0x{cid:08x}); not a mesh or state "
                  f"section{' or zlib stream' if compression else ''}")
 

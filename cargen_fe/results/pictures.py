@@ -16,7 +16,7 @@ import logging
 import os
 import subprocess
 import sys
-from collections.abc import Sequence
+from collections.abc import MutableMapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -49,7 +49,7 @@ print("ok")
 """
 
 
-def _prepare_vtk_env(env: dict) -> dict:
+def _prepare_vtk_env(env: MutableMapping[str, str]) -> MutableMapping[str, str]:
     if not env.get("DISPLAY") and not env.get("WAYLAND_DISPLAY") and sys.platform.startswith(
             "linux"):
         env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
@@ -65,11 +65,11 @@ def render_backend() -> str:
     forced = os.environ.get(RENDERER_ENV, "").strip().lower()
     if forced in ("pyvista", "matplotlib"):
         if forced == "pyvista":
-            _prepare_vtk_env(os.environ)  # type: ignore[arg-type]
+            _prepare_vtk_env(os.environ)
         return forced
     if _BACKEND is not None:
         return _BACKEND
-    env = _prepare_vtk_env(dict(os.environ))
+    env = dict(_prepare_vtk_env(dict(os.environ)))
     try:
         proc = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
                               timeout=120, check=False)
@@ -79,7 +79,7 @@ def render_backend() -> str:
     except (OSError, subprocess.SubprocessError) as exc:
         ok, why = False, [str(exc)]
     if ok:
-        _prepare_vtk_env(os.environ)  # type: ignore[arg-type]
+        _prepare_vtk_env(os.environ)
         _BACKEND = "pyvista"
     else:
         logger.warning("pyvista cannot render off screen here (%s); drawing pictures with "
@@ -130,6 +130,7 @@ def _title(name: str, quantity: str, plot: PlotFile, state: int) -> str:
 
 
 def _pv_render(mesh, scalars: str, title: str, bar: str, path: Path, clim) -> None:
+    _prepare_vtk_env(os.environ)  # read when the window is made
     import pyvista
 
     pyvista.OFF_SCREEN = True

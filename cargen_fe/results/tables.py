@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -27,12 +28,26 @@ __all__ = ["summary_json", "summary_rows", "write_summary_json", "write_summary_
 CSV_COLUMNS = ("state", "time", "kind", "region", "quantity", "value", "unit")
 
 
+def _clean(v):
+    """Replace NaN and infinities (not JSON) by None, recursively."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, Mapping):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    return v
+
+
 def summary_json(summary: ResultsSummary, extra: Mapping | None = None) -> str:
-    """The summary as indented JSON text; ``extra`` keys are added at the top level."""
+    """The summary as indented JSON text; ``extra`` keys are added at the top level.
+
+    NaN and infinite values are written as ``null``.
+    """
     d = summary.to_dict()
     if extra:
         d.update(extra)
-    return json.dumps(d, indent=2, allow_nan=False) + "\n"
+    return json.dumps(_clean(d), indent=2, allow_nan=False) + "\n"
 
 
 def write_summary_json(summary: ResultsSummary, path: str | os.PathLike[str],

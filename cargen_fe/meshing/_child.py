@@ -1,0 +1,149 @@
+"""Run a mesher in a child process with a time limit; hangs and crashes become MeshingError.
+
+TetGen and fTetWild are C++ libraries called in-process by their Python wrappers: a bad
+input can make them loop for ever or abort the interpreter. :func:`run_in_child` runs the
+call in a separate process (``fork`` on Linux, else ``spawn``; override with the environment
+variable ``CARGEN_MP_START``), captures the child's stdout/stderr (the C++ code prints
+there) in a log file inside a private working directory (TetGen writes files such as
+``_skipped.node`` into its cwd), and turns a timeout, a non-zero exit or an exception into a
+:class:`~cargen_fe.errors.MeshingError` that names the part, the tool, the cause and the
+tail of the log.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ..errors import MeshingError
+
+__all__ = ["run_in_child"]
+
+
+def _start_method() -> str:
+    env = os.environ.get("CARGEN_MP_START")
+    if env:
+        return env
+    return "fork" if sys.platform.startswith("linux") else "spawn"
+
+
+def _child_main(func: Callable, args: tuple, kwargs: dict, conn, log_path: str,
+                workdir: str) -> None:
+    os.chdir(workdir)  # TetGen writes files such as _skipped.node into the cwd
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    try:
+        result = func(*args, **kwargs)
+        conn.send(("ok", result))
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent
+        conn.send(("error", f"{type(exc).__name__}: {exc}",
+                   traceback.format_exc(limit=3)))
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        conn.close()
+
+
+def _tail(path: Path, n: int = 12) -> str:
+    try:
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError:
+        return ""
+    lines = [ln for ln in lines if ln.strip()]
+    return " | ".join(lines[-n:])
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "did not exit"
+    if code < 0:
+        try:
+            return f"killed by signal {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def run_in_child(func: Callable, *args: Any, label: str, tool: str, timeout: float,
+                 isolate: bool = True, **kwargs: Any) -> Any:
+    """Call ``func(*args, **kwargs)`` in a child process and return its (picklable) result.
+
+    Parameters
+    ----------
+    func : callable
+        A module-level function (it must be importable by the child).
+    label : str
+        The part's name, used in messages.
+    tool : str
+        The mesher's name, used in messages ("TetGen", "fTetWild").
+    timeout : float
+        Seconds before the child is killed.
+    isolate : bool
+        False runs in this process (debugging; no time limit).
+
+    Raises
+    ------
+    MeshingError
+        On timeout, crash, or an exception in ``func``.
+    """
+    if not isolate:
+        try:
+            return func(*args, **kwargs)
+        except MeshingError:
+            raise
+        except Exception as exc:
+            raise MeshingError(f"{label}: {tool} failed: {type(exc).__name__}: {exc}") from exc
+    ctx = mp.get_context(_start_method())
+    workdir = tempfile.mkdtemp(prefix=f"cargen_{tool.lower()}_")
+    log_path = Path(workdir) / "mesher.log"
+    log_name = str(log_path)
+    recv_conn, send_conn = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child_main,
+                       args=(func, args, kwargs, send_conn, log_name, workdir),
+                       daemon=True, name=f"{tool}-{label}")
+    t0 = time.monotonic()
+    try:
+        proc.start()
+        send_conn.close()
+        msg = None
+        if recv_conn.poll(timeout):
+            try:
+                msg = recv_conn.recv()
+            except EOFError:
+                msg = None
+        else:
+            proc.kill()
+            proc.join(5)
+            raise MeshingError(f"{label}: {tool} timed out after {timeout:g} s (killed); "
+                               f"log: {_tail(log_path) or 'empty'}")
+        proc.join(10)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(5)
+        if msg is None:
+            raise MeshingError(f"{label}: {tool} crashed ({_describe_exit(proc.exitcode)}) "
+                               f"after {time.monotonic() - t0:.1f} s; log: "
+                               f"{_tail(log_path) or 'empty'}")
+        if msg[0] == "ok":
+            return msg[1]
+        tail = _tail(log_path)
+        raise MeshingError(f"{label}: {tool} failed: {msg[1]}" + (f"; log: {tail}" if tail else ""))
+    finally:
+        recv_conn.close()
+        if proc.is_alive():  # pragma: no cover - defensive
+            proc.kill()
+            proc.join(5)
+        shutil.rmtree(workdir, ignore_errors=True)

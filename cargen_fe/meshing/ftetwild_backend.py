@@ -1,0 +1,123 @@
+"""Tetrahedralise any triangle soup with fTetWild (PyPI ``pytetwild``).
+
+When to use it
+--------------
+fTetWild is robust where TetGen refuses: self-intersections, slivers, small holes,
+non-manifold input. It returns well-shaped tets without any repair step. The price:
+
+* it **rebuilds the surface** inside an envelope of ``epsilon`` x the bounding-box diagonal
+  (0.1 mm on the shared femur at the default), so a bone's footprint no longer coincides
+  with the cartilage base: :func:`cargen_fe.meshing.bone.mesh_bone` then picks the boundary
+  faces closest to the footprint and reports their distance, and FEBio's tied contact must
+  bridge that gap (its search radius must exceed it);
+* it is **slow** on the shared hip: 110 s (femur) and 157 s (pelvis) on an idle 2-core
+  machine, over 1,000 s when the machine is busy (``docs/meshing.md``). Give it a generous
+  ``timeout``.
+
+Every tet fTetWild returns has a negative signed volume by the right-hand rule; they are
+reoriented here. Prefer TetGen (:mod:`cargen_fe.meshing.tetgen_backend`) whenever the
+repair succeeds.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..errors import MeshingError
+from ..surface import Surface
+from ._child import run_in_child
+from .tetgen_backend import orient_positive
+
+__all__ = ["FtetwildOptions", "tetrahedralize"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FtetwildOptions:
+    """fTetWild settings.
+
+    Parameters
+    ----------
+    edge_length_fac : float
+        Target edge length as a fraction of the bounding-box diagonal (default 0.05).
+    edge_length_abs : float or None
+        Absolute target edge length in mm (overrides ``edge_length_fac``).
+    epsilon : float
+        Envelope size relative to the bounding-box diagonal (surface deviation).
+    optimize : bool
+        Run fTetWild's quality optimisation.
+    num_threads : int
+        0 = all cores.
+    """
+
+    edge_length_fac: float = 0.05
+    edge_length_abs: float | None = None
+    epsilon: float = 1e-3
+    optimize: bool = True
+    num_threads: int = 0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _run_ftetwild(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np.ndarray,
+                                                                             np.ndarray]:
+    import pytetwild
+
+    kw = dict(edge_length_fac=opts["edge_length_fac"], epsilon=opts["epsilon"],
+              optimize=opts["optimize"], num_threads=opts["num_threads"], quiet=True)
+    if opts["edge_length_abs"]:
+        kw["edge_length_abs"] = opts["edge_length_abs"]
+    nodes, tets = pytetwild.tetrahedralize(np.asarray(points, dtype=np.float64),
+                                           np.asarray(faces, dtype=np.int32), **kw)
+    return np.ascontiguousarray(nodes, dtype=np.float64), np.ascontiguousarray(tets,
+                                                                               dtype=np.int64)
+
+
+def tetrahedralize(surface: Surface, *, name: str | None = None,
+                   options: FtetwildOptions | None = None, timeout: float = 1800.0,
+                   isolate: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Mesh the inside of a surface with fTetWild in a child process.
+
+    Parameters
+    ----------
+    surface : Surface
+    name : str, optional
+        Part name for messages.
+    options : FtetwildOptions, optional
+    timeout : float
+        Seconds; a hang becomes a :class:`~cargen_fe.errors.MeshingError`.
+    isolate : bool
+        Run in a child process (default).
+
+    Returns
+    -------
+    nodes : (n, 3) float
+    tets : (k, 4) int
+        Positively oriented, unused nodes removed.
+
+    Raises
+    ------
+    MeshingError
+        On timeout, crash, error or an empty result.
+    """
+    label = name or surface.name
+    opts = options or FtetwildOptions()
+    nodes, tets = run_in_child(_run_ftetwild, np.asarray(surface.points),
+                               np.asarray(surface.faces), opts.to_dict(), label=label,
+                               tool="fTetWild", timeout=timeout, isolate=isolate)
+    if not len(tets):
+        raise MeshingError(f"{label}: fTetWild returned no tetrahedra")
+    used = np.unique(tets)
+    if len(used) < len(nodes):
+        remap = np.full(len(nodes), -1, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        nodes, tets = nodes[used], remap[tets]
+    tets, flipped = orient_positive(nodes, tets)
+    log.info("%s: fTetWild: %d nodes, %d tets (%d reoriented)", label, len(nodes), len(tets),
+             flipped)
+    return nodes, tets
