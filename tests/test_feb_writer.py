@@ -343,15 +343,12 @@ def test_cli_feb_refuses_inverted_mesh(tmp_path, monkeypatch, capsys):
 
 
 def test_cli_feb_with_the_real_mesh_store(tmp_path):
-    store = pytest.importorskip("cargen_fe.meshing.store",
-                                reason="cargen_fe.meshing.store (meshing stage) not written yet")
-    write = getattr(store, "write_parts", None)
-    if write is None:
-        pytest.skip("cargen_fe.meshing.store has no write_parts to build a MESH_DIR")
+    """MESH_DIR written by the meshing stage's own store, read by ``cargen-fe feb``."""
     from cargen_fe.cli import main
+    from cargen_fe.meshing.store import write_parts
 
     mesh_dir = tmp_path / "mesh"
-    write(blocks_parts(cell_type="penta6"), mesh_dir)
+    write_parts(mesh_dir, blocks_parts(cell_type="penta6"))
     out = tmp_path / "model.feb"
     assert main(["feb", str(mesh_dir), "-o", str(out), "--displacement", "0.2", "-q"]) == 0
     assert validate_feb(out) == []

@@ -22,6 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR",
                    help="folder to write into (created if missing)")
     add_param_flags(p)
+    p.add_argument("--picture", action="store_true",
+                   help="also render cartilage.png (bones with cartilage thickness)")
     add_output_flags(p)
     return p
 
@@ -54,6 +56,10 @@ def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     hip, written = run_cartilage_stage(args.femur, args.pelvis, args.output, params,
                                        args.units, args)
+    if args.picture:
+        from ..cartilage.picture import cartilage_picture
+
+        written.append(cartilage_picture(hip, args.output / "cartilage.png"))
     summary = {"output": str(args.output), "files": [str(p) for p in written],
                **hip.measures_dict()}
     text = hip.table() + f"\nwrote {len(written)} files to {args.output}/"

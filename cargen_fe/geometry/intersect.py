@@ -11,10 +11,11 @@ The narrow phase uses only float64 orientation determinants (no epsilon):
 Touching counts as intersecting (the tests are non-strict), except for the trivial contact of
 faces that share vertices in self mode: pairs sharing a vertex are skipped by default
 (``exclude_shared=True``); with ``exclude_shared=False`` they are tested for contact *beyond*
-the shared vertex or edge (a fold or a flipped fan triangle). Degenerate (zero-area) triangles
-never intersect anything in the coplanar branch.
+the shared vertex or edge (a fold or a flipped fan triangle). A zero-area triangle is never the
+target of the 2D test, but its edges are still tested against the other triangle.
 
-Speed: the femur of the shared hip (55,600 faces) takes about 0.3 s.
+Speed: the femur of the shared hip (55,600 faces) takes about 0.3 s (0.45 s with
+``exclude_shared=False``).
 
 Examples
 --------

@@ -4,7 +4,8 @@ Each bone-side triangle is extruded to its articulating counterpart and cut into
 ``n_layers`` layers through the thickness. Layer ``k`` of vertex ``i`` is
 ``base[i] + s_k (top[i] - base[i])`` with ``s_0 = 0`` and ``s_n = 1`` (assigned exactly, so
 layer 0 *is* ``base_points`` bit for bit and the tied bone-cartilage faces coincide, distance
-0). Node id = ``k * p + i``.
+0). Node id = ``k * p + i`` (base points no face uses are dropped and the rest renumbered
+in order).
 
 Cell types
 ----------
@@ -30,18 +31,18 @@ met trivially; ``grading`` makes the layers geometrically thicker (>1) or thinne
 toward the top.
 
 Surfaces (normals pointing out of the cartilage) and node sets: ``base`` (bone side, normal
-toward the bone), ``top`` (articulating), ``rim`` (side wall). For penta6 the rim quads are
-given as two triangles each (rows ``2j`` and ``2j+1`` are one quad, split along the same
-diagonal as the tet4 rule) for display: FEBio needs quad facets to load a wedge's side, so do
-not use the penta6 ``rim`` as a contact or load surface.
+toward the bone), ``top`` (articulating), ``rim`` (side wall). A wedge's side faces are
+quads, which a :class:`~cargen_fe.part.Part` surface (triangles) cannot hold, so for penta6
+the rim is a node set only (its quads: :func:`rim_quads`); for tet4 it is also a surface of
+real tet faces.
 
 Examples
 --------
 >>> import numpy as np
 >>> base = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.]])
 >>> part = layered_cartilage(base, base + [0, 0, 0.5], np.array([[0, 1, 2]]), n_layers=2)
->>> part.cell_type, part.n_cells, sorted(part.surfaces)
-('penta6', 2, ['base', 'rim', 'top'])
+>>> part.cell_type, part.n_cells, sorted(part.surfaces), sorted(part.node_sets)
+('penta6', 2, ['base', 'top'], ['base', 'rim', 'top'])
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ from ..errors import InputError
 from ..part import Part
 from ..surface import check_faces, check_points
 
-__all__ = ["layered_cartilage", "split_wedges", "layer_fractions"]
+__all__ = ["layered_cartilage", "split_wedges", "layer_fractions", "rim_quads"]
 
 log = logging.getLogger(__name__)
 
@@ -111,6 +112,19 @@ def _rim_edges(faces: np.ndarray, n_points: int) -> np.ndarray:
     return he[cnt[inv] == 1]
 
 
+def rim_quads(faces: np.ndarray, n_points: int, n_layers: int) -> np.ndarray:
+    """(r * n_layers, 4) int: the rim's side quads, normals outward, for the node numbering
+    ``k * n_points + i`` of :func:`layered_cartilage` (before unused points are dropped).
+
+    Quad ``(a_k, b_k, b_k+1, a_k+1)`` for every boundary edge ``a -> b`` (as in its face).
+    """
+    rim = _rim_edges(np.asarray(faces, dtype=np.int64), n_points)
+    a, b = rim[:, 0], rim[:, 1]
+    out = [np.stack([a + k * n_points, b + k * n_points, b + (k + 1) * n_points,
+                     a + (k + 1) * n_points], axis=1) for k in range(n_layers)]
+    return np.concatenate(out) if out else np.zeros((0, 4), dtype=np.int64)
+
+
 def layered_cartilage(base_points: np.ndarray, top_points: np.ndarray, faces: np.ndarray,
                       n_layers: int = 3, cell_type: str = "penta6", *,
                       name: str = "cartilage", role: str = "cartilage",
@@ -138,7 +152,8 @@ def layered_cartilage(base_points: np.ndarray, top_points: np.ndarray, faces: np
     Returns
     -------
     Part
-        Surfaces ``base``, ``top``, ``rim``; node sets ``base``, ``top``, ``rim``.
+        Surfaces ``base``, ``top`` (and ``rim`` for tet4); node sets ``base``, ``top``,
+        ``rim``.
 
     Raises
     ------
@@ -179,6 +194,7 @@ def layered_cartilage(base_points: np.ndarray, top_points: np.ndarray, faces: np
     pts[n_layers * p:] = top
     wedges = np.concatenate([np.hstack([f + k * p, f + (k + 1) * p]) for k in range(n_layers)])
     rim = _rim_edges(f, p)
+    quads = rim_quads(f, p, n_layers)
     a, b = rim[:, 0], rim[:, 1]
     rim_tris = []
     for k in range(n_layers):
@@ -192,8 +208,10 @@ def layered_cartilage(base_points: np.ndarray, top_points: np.ndarray, faces: np
         cells = wedges
     else:
         cells = split_wedges(wedges)
-    surfaces = {"base": f[:, [0, 2, 1]], "top": f + n_layers * p, "rim": rim_f}
-    rim_nodes = np.unique(rim_f) if len(rim_f) else np.zeros(0, np.int64)
+    surfaces = {"base": f[:, [0, 2, 1]], "top": f + n_layers * p}
+    if cell_type == "tet4":
+        surfaces["rim"] = rim_f
+    rim_nodes = np.unique(quads) if len(quads) else np.zeros(0, np.int64)
     node_sets = {"base": used, "top": used + n_layers * p, "rim": rim_nodes}
     # drop unreferenced base points (keep the k * p + i numbering otherwise)
     if len(used) < p:

@@ -93,7 +93,7 @@ def boundary_faces(tets: np.ndarray, n_points: int | None = None) -> np.ndarray:
     t = np.asarray(tets, dtype=np.int64)
     if not len(t):
         return np.zeros((0, 3), dtype=np.int64)
-    f = np.concatenate([t[:, [1, 3, 2]], t[:, [0, 2, 3]], t[:, [0, 3, 1]], t[:, [0, 1, 2]]])
+    f = np.concatenate([t[:, [1, 2, 3]], t[:, [0, 3, 2]], t[:, [0, 1, 3]], t[:, [0, 2, 1]]])
     key = face_keys(f, int(t.max()) + 1 if n_points is None else n_points)
     _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
     return f[cnt[inv] == 1]

@@ -1,0 +1,396 @@
+"""Volumetric bone meshes whose footprint coincides with the cartilage base.
+
+:func:`mesh_bone` takes a cleaned, closed bone surface and the ids of the faces under the
+cartilage (the footprint), and returns a tet4 :class:`~cargen_fe.part.Part` with
+
+* surface ``"footprint"``: exactly ``bone.faces[footprint]`` (same order) mapped to the
+  Part's node ids, normals out of the bone. With TetGen (default) the footprint faces and
+  their vertices are kept bit for bit, so the distance to the cartilage base is 0; with
+  fTetWild the boundary faces nearest the footprint are used and their distance reported;
+* node sets chosen by ``kind``: ``"femur"`` gets ``"fixed"`` (:func:`femur_fixed_nodes`),
+  ``"pelvis"`` gets ``"load"`` (:func:`pelvis_load_nodes`), or give your own selectors.
+
+The TetGen path: :func:`~cargen_fe.meshing.repair.repair_surface` (self-intersections,
+slivers, sharp creases, tiny edges, all outside the footprint) -> TetGen ``-pq1.5/10o/150Y``
+in a child process -> :func:`~cargen_fe.meshing.optimize.improve_tets` (slivers TetGen left)
+-> unused nodes dropped. The fTetWild path skips the repair.
+
+Node-set choices (documented here because the FE result depends on them)
+------------------------------------------------------------------------
+``femur_fixed_nodes``
+    The femur's long axis is the first principal axis of its surface (area-weighted PCA of
+    the face centroids). Its two ends are the extreme projections; the *far* end is the one
+    on the other side of the centroid from the cartilage footprint (the distal cut of a
+    proximal-femur scan, opposite the head). Every node (surface and interior) within
+    ``depth`` mm (default 5) of that end along the axis is fixed: the cut face and a thin slab
+    behind it, as in the paper's "distal femur fixed in x, y, z".
+``pelvis_load_nodes``
+    The paper pushes the pelvis 1 mm toward the femur along z. The displacement is applied to
+    the nodes farthest from the joint *against* the loading direction: with ``d`` the unit
+    direction of the push (default -z, the pelvis lies above the femur), every node whose
+    height ``(x - c)·(-d)`` above the acetabular footprint centroid ``c`` is within ``depth``
+    mm (default 5) of the maximum, i.e. a slab at the top of the iliac crest.
+
+Examples
+--------
+>>> from cargen_fe.meshing.bone import mesh_bone   # doctest: +SKIP
+>>> part = mesh_bone(femur, femoral.bone_faces, "femur_bone", kind="femur")  # doctest: +SKIP
+>>> part.surfaces["footprint"].shape, part.node_sets["fixed"].size  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import MeshingError
+from ..part import Part
+from ..surface import Surface
+from .ftetwild_backend import FtetwildOptions
+from .ftetwild_backend import tetrahedralize as ftetwild_tetrahedralize
+from .optimize import ImproveReport, boundary_faces, face_keys, improve_tets
+from .quality import QualityThresholds
+from .repair import RepairReport, repair_surface
+from .tetgen_backend import TetgenOptions
+from .tetgen_backend import tetrahedralize as tetgen_tetrahedralize
+
+__all__ = [
+    "BoneMeshResult",
+    "mesh_bone",
+    "mesh_bone_detailed",
+    "long_axis",
+    "femur_fixed_nodes",
+    "pelvis_load_nodes",
+    "footprint_centroid",
+]
+
+log = logging.getLogger(__name__)
+
+#: A node-set selector: (part points, footprint centroid) -> node ids.
+NodeSelector = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+# ----------------------------------------------------------------------------- node sets
+def long_axis(points: np.ndarray, faces: np.ndarray | None = None) -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+    """Centroid and unit first principal axis of a point cloud (area-weighted if faces).
+
+    Returns
+    -------
+    center : (3,) float
+    axis : (3,) float
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if faces is not None and len(faces):
+        f = np.asarray(faces, dtype=np.int64)
+        x = p[f].mean(axis=1)
+        w = 0.5 * np.linalg.norm(np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]),
+                                 axis=1)
+    else:
+        x, w = p, np.ones(len(p))
+    w = w / w.sum()
+    center = (w[:, None] * x).sum(axis=0)
+    y = x - center
+    cov = (w[:, None] * y).T @ y
+    vals, vecs = np.linalg.eigh(cov)
+    return center, vecs[:, np.argmax(vals)]
+
+
+def footprint_centroid(surface: Surface, footprint: np.ndarray) -> np.ndarray:
+    """(3,) float: area-weighted centroid of the footprint faces."""
+    fp = np.asarray(footprint, dtype=np.int64)
+    a = surface.face_areas[fp]
+    return (a[:, None] * surface.face_centroids[fp]).sum(axis=0) / max(a.sum(), 1e-300)
+
+
+def femur_fixed_nodes(points: np.ndarray, footprint_center: np.ndarray, depth: float = 5.0, *,
+                      axis: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Nodes within ``depth`` mm of the femur's far end along its long axis.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+        The Part's nodes.
+    footprint_center : (3,) float
+        Centroid of the femoral cartilage footprint (on the head).
+    depth : float
+        Slab thickness in mm.
+    axis : (center, unit axis), optional
+        Defaults to :func:`long_axis` of ``points``; pass the surface's (area-weighted)
+        axis for a result independent of the interior node density.
+
+    Returns
+    -------
+    (q,) int
+    """
+    p = np.asarray(points, dtype=np.float64)
+    center, ax = axis if axis is not None else long_axis(p)
+    s = (p - center) @ ax
+    s_fp = float((np.asarray(footprint_center) - center) @ ax)
+    if s_fp >= 0:
+        return np.flatnonzero(s <= s.min() + depth)
+    return np.flatnonzero(s >= s.max() - depth)
+
+
+def pelvis_load_nodes(points: np.ndarray, footprint_center: np.ndarray,
+                      load_direction: np.ndarray = (0.0, 0.0, -1.0),
+                      depth: float = 5.0) -> np.ndarray:
+    """Nodes farthest from the joint against the loading direction (top of the pelvis).
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    footprint_center : (3,) float
+        Centroid of the acetabular footprint.
+    load_direction : (3,) float
+        Direction the pelvis is pushed (toward the femur); default -z.
+    depth : float
+        Slab thickness in mm.
+
+    Returns
+    -------
+    (q,) int
+    """
+    p = np.asarray(points, dtype=np.float64)
+    d = np.asarray(load_direction, dtype=np.float64)
+    n = np.linalg.norm(d)
+    if not n > 0:
+        raise ValueError("load_direction must be a non-zero vector")
+    h = (p - np.asarray(footprint_center, dtype=np.float64)) @ (-d / n)
+    return np.flatnonzero(h >= h.max() - depth)
+
+
+# ----------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class BoneMeshResult:
+    """A bone Part and what it took to make it."""
+
+    part: Part
+    backend: str
+    footprint_distance: float  # mm, largest node distance footprint vs bone footprint
+    seconds: Mapping[str, float]
+    repair: RepairReport | None = None
+    improve: ImproveReport | None = None
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def summary(self) -> dict:
+        out = {
+            "part": self.part.name, "backend": self.backend, "nodes": self.part.n_points,
+            "cells": self.part.n_cells, "footprint_faces": len(self.part.surfaces["footprint"]),
+            "footprint_distance_mm": self.footprint_distance,
+            "node_sets": {k: int(v.size) for k, v in self.part.node_sets.items()},
+            "seconds": {k: round(v, 3) for k, v in self.seconds.items()},
+            "notes": list(self.notes),
+        }
+        if self.repair is not None:
+            out["repair"] = self.repair.to_dict()
+        if self.improve is not None:
+            out["improve"] = self.improve.to_dict()
+        return out
+
+
+def _q_bad(th: QualityThresholds) -> float:
+    lim = [0.1]
+    if th.min_scaled_jacobian is not None:
+        lim.append(th.min_scaled_jacobian)
+    sin_reg = np.sqrt(8.0) / 3.0
+    if th.min_dihedral is not None:
+        lim.append(np.sin(np.radians(th.min_dihedral)) / sin_reg)
+    if th.max_dihedral is not None:
+        lim.append(np.sin(np.radians(180.0 - th.max_dihedral)) / sin_reg)
+    return 1.2 * max(lim)
+
+
+def _compact(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    used = np.zeros(len(points), dtype=bool)
+    used[tets.ravel()] = True
+    remap = np.full(len(points), -1, dtype=np.int64)
+    remap[used] = np.arange(int(used.sum()))
+    return points[used], remap[tets], remap
+
+
+def _check_footprint(label: str, fp_tris: np.ndarray, tets: np.ndarray, n: int) -> None:
+    """Every footprint triangle must be a boundary face, oriented out of the bone."""
+    bf = boundary_faces(tets, n)
+    kb = face_keys(bf, n)
+    order = np.argsort(kb)
+    kf = face_keys(fp_tris, n)
+    pos = np.searchsorted(kb[order], kf)
+    pos = np.minimum(pos, len(kb) - 1)
+    found = kb[order][pos] == kf
+    if not found.all():
+        raise MeshingError(f"{label}: {int((~found).sum())} footprint faces are not on the "
+                           "mesh boundary")
+    ref = bf[order][pos]
+    # same cyclic order <=> same orientation
+    same = np.zeros(len(fp_tris), dtype=bool)
+    for r in range(3):
+        same |= np.all(np.roll(ref, r, axis=1) == fp_tris, axis=1)
+    if not same.all():
+        raise MeshingError(f"{label}: {int((~same).sum())} footprint faces point into the bone "
+                           "(input surface orientation?)")
+
+
+def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone", *,
+                       kind: str | None = None, backend: str = "tetgen",
+                       tetgen: TetgenOptions | None = None,
+                       ftetwild: FtetwildOptions | None = None, repair: bool = True,
+                       timeout: float | None = None,
+                       thresholds: QualityThresholds | None = None,
+                       fixed_depth: float = 5.0, load_direction: np.ndarray | None = None,
+                       load_depth: float = 5.0,
+                       node_sets: Mapping[str, NodeSelector] | None = None,
+                       isolate: bool = True) -> BoneMeshResult:
+    """Like :func:`mesh_bone` but also returns the repair/optimisation reports and timings."""
+    t0 = time.perf_counter()
+    seconds: dict[str, float] = {}
+    notes: list[str] = []
+    fp = np.asarray(footprint, dtype=np.int64).ravel()
+    if not len(fp):
+        raise MeshingError(f"{name}: empty footprint")
+    if fp.min() < 0 or fp.max() >= bone.n_faces:
+        raise MeshingError(f"{name}: footprint face ids outside 0..{bone.n_faces - 1}")
+    if len(np.unique(fp)) != len(fp):
+        raise MeshingError(f"{name}: footprint has repeated face ids")
+    if not bone.is_closed:
+        raise MeshingError(f"{name}: bone surface is not closed "
+                           f"({len(bone.boundary_edges)} boundary edges); clean it first")
+    th = thresholds or QualityThresholds()
+    fp_center = footprint_centroid(bone, fp)
+    axis = long_axis(bone.points, bone.faces)
+    rep_repair = None
+    if backend == "tetgen":
+        surf, fp_surf = bone, fp
+        if repair:
+            rr = repair_surface(bone, fp, name=name)
+            surf, fp_surf, rep_repair = rr.surface, rr.protected, rr.report
+            seconds["repair"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        nodes, tets = tetgen_tetrahedralize(surf, name=name, options=tetgen,
+                                            timeout=timeout or 300.0, isolate=isolate)
+        seconds["tetgen"] = time.perf_counter() - t1
+        locked = surf.faces[fp_surf]
+    elif backend == "ftetwild":
+        t1 = time.perf_counter()
+        nodes, tets = ftetwild_tetrahedralize(bone, name=name, options=ftetwild,
+                                              timeout=timeout or 1800.0, isolate=isolate)
+        seconds["ftetwild"] = time.perf_counter() - t1
+        locked = None
+    else:
+        raise MeshingError(f"{name}: unknown backend {backend!r} (tetgen or ftetwild)")
+    t2 = time.perf_counter()
+    nodes, tets, rep_opt = improve_tets(nodes, tets, locked_faces=locked, q_bad=_q_bad(th))
+    seconds["improve"] = time.perf_counter() - t2
+    nodes, tets, remap = _compact(nodes, tets)
+    if backend == "tetgen":
+        fp_tris = remap[locked]
+        if np.any(fp_tris < 0):
+            raise MeshingError(f"{name}: footprint vertices were dropped from the mesh")
+        _check_footprint(name, fp_tris, tets, len(nodes))
+        dist = float(np.max(np.linalg.norm(nodes[fp_tris] - bone.points[bone.faces[fp]],
+                                           axis=2)))
+    else:
+        fp_tris, dist = _nearest_footprint(bone, fp, nodes, tets)
+        notes.append("fTetWild rebuilt the surface: footprint is the boundary faces nearest "
+                     f"the bone footprint (max node distance {dist:.3g} mm)")
+    sets: dict[str, np.ndarray] = {}
+    if kind == "femur":
+        sets["fixed"] = femur_fixed_nodes(nodes, fp_center, fixed_depth, axis=axis)
+    elif kind == "pelvis":
+        d = np.array([0.0, 0.0, -1.0]) if load_direction is None else load_direction
+        sets["load"] = pelvis_load_nodes(nodes, fp_center, d, load_depth)
+    elif kind is not None:
+        raise MeshingError(f"{name}: unknown kind {kind!r} (femur, pelvis or None)")
+    for k, sel in (node_sets or {}).items():
+        sets[k] = np.asarray(sel(nodes, fp_center), dtype=np.int64)
+    for k, v in sets.items():
+        if not len(v):
+            raise MeshingError(f"{name}: node set {k!r} is empty")
+    part = Part(name, role, nodes, tets, "tet4", {"footprint": fp_tris}, sets)
+    seconds["total"] = time.perf_counter() - t0
+    if dist > 1e-3:
+        log.warning("%s: footprint is %.3g mm from the cartilage base", name, dist)
+    log.info("%s: %d nodes, %d tets, footprint %d faces (distance %.3g mm), %s", name,
+             part.n_points, part.n_cells, len(fp_tris), dist,
+             ", ".join(f"{k} {v.size} nodes" for k, v in sets.items()) or "no node sets")
+    return BoneMeshResult(part, backend, dist, seconds, rep_repair, rep_opt, tuple(notes))
+
+
+def _nearest_footprint(bone: Surface, fp: np.ndarray, nodes: np.ndarray,
+                       tets: np.ndarray) -> tuple[np.ndarray, float]:
+    """Boundary faces whose nearest bone face is a footprint face, and their distance."""
+    import igl
+
+    bf = boundary_faces(tets, len(nodes))
+    cen = nodes[bf].mean(axis=1)
+    _, idx, _ = igl.point_mesh_squared_distance(cen, bone.points, bone.faces)
+    in_fp = np.zeros(bone.n_faces, dtype=bool)
+    in_fp[fp] = True
+    sel = bf[in_fp[np.asarray(idx, dtype=np.int64)]]
+    if not len(sel):
+        raise MeshingError(f"{bone.name}: no boundary face of the fTetWild mesh lies on the "
+                           "footprint")
+    sub, _ = bone.submesh(fp)
+    vid = np.unique(sel)
+    d2, _, _ = igl.point_mesh_squared_distance(nodes[vid], sub.points, sub.faces)
+    return sel, float(np.sqrt(np.max(d2)))
+
+
+def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone", *,
+              kind: str | None = None, backend: str = "tetgen",
+              tetgen: TetgenOptions | None = None, ftetwild: FtetwildOptions | None = None,
+              repair: bool = True, timeout: float | None = None,
+              thresholds: QualityThresholds | None = None, fixed_depth: float = 5.0,
+              load_direction: np.ndarray | None = None, load_depth: float = 5.0,
+              node_sets: Mapping[str, NodeSelector] | None = None,
+              isolate: bool = True) -> Part:
+    """Tetrahedral mesh of a bone with its cartilage footprint as a named surface.
+
+    Parameters
+    ----------
+    bone : Surface
+        Cleaned, closed, outward-oriented bone surface (mm).
+    footprint : (f,) int
+        Ids into ``bone.faces`` covered by the cartilage.
+    name : str
+        Part name (for example ``"femur_bone"``).
+    role : str
+        Material role.
+    kind : {"femur", "pelvis", None}
+        Which node sets to add (``"fixed"`` or ``"load"``, see the module docstring).
+    backend : {"tetgen", "ftetwild"}
+    tetgen, ftetwild : options, optional
+    repair : bool
+        Repair the surface outside the footprint before TetGen (needed for the shared hip).
+    timeout : float, optional
+        Mesher time limit in s (default 300 for TetGen, 1800 for fTetWild).
+    thresholds : QualityThresholds, optional
+        The gate the optimiser aims at (it works on tets below 1.2 x the gate).
+    fixed_depth, load_depth : float
+        Slab depths in mm of the femur's fixed and the pelvis's load node sets.
+    load_direction : (3,) float, optional
+        Direction the pelvis is pushed (default -z).
+    node_sets : mapping of str to callable, optional
+        Extra node sets: ``selector(points, footprint_centroid) -> ids``.
+    isolate : bool
+        Run the mesher in a child process (time limit, crash safety).
+
+    Returns
+    -------
+    Part
+        tet4, surfaces ``{"footprint"}``, node sets per ``kind``.
+
+    Raises
+    ------
+    MeshingError
+        Bad footprint, open surface, mesher failure or timeout, footprint not kept.
+    """
+    return mesh_bone_detailed(bone, footprint, name, role, kind=kind, backend=backend,
+                              tetgen=tetgen, ftetwild=ftetwild, repair=repair, timeout=timeout,
+                              thresholds=thresholds, fixed_depth=fixed_depth,
+                              load_direction=load_direction, load_depth=load_depth,
+                              node_sets=node_sets, isolate=isolate).part
