@@ -225,7 +225,15 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
             from .febio.scenario import apply_overrides
 
             scenario = apply_overrides(scenario, opt.scenario_overrides)
+        from .errors import ValidationError
+        from .febio.presolve import presolve_checks
+
         parts = read_parts(mesh_dir)
+        findings = presolve_checks(parts, scenario)
+        errors = [f for f in findings if f.severity == "error"]
+        if errors:
+            raise ValidationError(f"{len(errors)} pre-solve check(s) failed: "
+                                  + "; ".join(str(e) for e in errors[:5]))
         w = write_feb(parts, scenario, folder / "model.feb")
         from .febio.scenario import write_scenario
 
@@ -233,7 +241,8 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
         summary = {"feb": str(w.path), "nodes": w.n_nodes, "elements": w.n_elements,
                    "sliding_primary": w.sliding_primary,
                    "sliding_secondary": w.sliding_secondary,
-                   "warnings": [str(p) for p in w.warnings]}
+                   "warnings": [str(p) for p in w.warnings]
+                   + [str(f) for f in findings if f.severity == "warning"]}
         return [w.path, sc], summary
 
     feb_inputs = sorted(mesh_dir.glob("*.npz")) + ([opt.scenario] if opt.scenario else [])

@@ -15,7 +15,7 @@ import pytest
 from lxml import etree
 
 from cargen_fe.errors import InputError, ValidationError
-from cargen_fe.febio import presolve, writer
+from cargen_fe.febio import writer
 from cargen_fe.febio.presolve import (
     check_inverted,
     check_penetration,
@@ -356,23 +356,53 @@ def test_cli_feb_with_the_real_mesh_store(tmp_path):
 
 
 # ---------------------------------------------------------------------------- FEBio
-@pytest.mark.needs_febio
-def test_febio_solves_the_written_blocks(tmp_path):
+def _febio_exe() -> str:
     try:
         from cargen_fe.febio.runner import find_febio
 
-        exe = str(find_febio())
+        return str(find_febio())
     except Exception:
         import shutil
 
-        exe = os.environ.get("FEBIO_PATH") or shutil.which("febio4")
+        return os.environ.get("FEBIO_PATH") or shutil.which("febio4") or "febio4"
+
+
+def _solve(tmp_path: Path, parts, scenario, name: str) -> str:
+    out = tmp_path / f"{name}.feb"
+    write_feb(parts, scenario, out)
+    proc = subprocess.run([_febio_exe(), "-i", out.name, "-nosplash", "-silent"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    log_path = tmp_path / f"{name}.log"
+    log = log_path.read_text(errors="replace") if log_path.exists() else ""
+    assert re.search(r"N O R M A L\s+T E R M I N A T I O N", log), (
+        f"exit {proc.returncode}\n{proc.stdout[-2000:]}\n{log[-3000:]}")
+    return log
+
+
+def _last_block(path: Path) -> np.ndarray:
+    """The rows of the last ``*Step`` block of a FEBio logfile (id first)."""
+    blocks = path.read_text().split("*Step")
+    rows = [r for r in blocks[-1].splitlines() if r and not r.startswith(("*", " "))]
+    return np.array([[float(x) for x in re.split(r"[ ,]+", r.strip())] for r in rows])
+
+
+@pytest.mark.needs_febio
+def test_febio_solves_the_written_blocks(tmp_path):
     s = apply_overrides(Scenario(), {"load.displacement": 0.2, "control.time_steps": 10,
                                      "control.dtmax": 0.1})
-    out = tmp_path / "blocks.feb"
-    write_feb(blocks_parts(), s, out)
-    proc = subprocess.run([exe, "-i", out.name, "-nosplash", "-silent"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=600)
-    log = (tmp_path / "blocks.log").read_text(errors="replace")
-    assert re.search(r"N O R M A L\s+T E R M I N A T I O N", log), log[-2000:] + proc.stdout
+    _solve(tmp_path, blocks_parts(), s, "blocks")
     assert (tmp_path / "blocks_reaction.txt").is_file()
-    assert presolve is not None
+
+
+@pytest.mark.needs_febio
+def test_febio_solves_the_default_stance_on_blocks(tmp_path):
+    """The default scenario (1 mm, neo-Hookean, non-symmetric) on 3 mm of cartilage."""
+    _solve(tmp_path, blocks_parts(cell_type="penta6"), Scenario(), "stance")
+    react = _last_block(tmp_path / "stance_reaction.txt")
+    assert react.shape == (16, 7)
+    np.testing.assert_allclose(react[:, 1:4], 0.0, atol=1e-12)  # ux, uy, uz held at 0
+    assert react[:, 6].sum() > 0  # the femur is pushed down: upward reaction
+    area = _last_block(tmp_path / "stance_carea_pelvis_cart_top.txt")
+    assert area[0, 1] > 50.0  # mm^2 of the 100 mm^2 block face in contact
+    stress = _last_block(tmp_path / "stance_stress_femur_cart.txt")
+    assert stress.shape[1] == 8 and stress[:, 1].max() > 0

@@ -50,7 +50,8 @@ def test_against_libigl_on_random_pairs():
     D = rng.random((500, 3, 3))
     C[:, :, 2] = D[:, :, 2] = 0.25  # coplanar pairs
     A, B = np.concatenate([A, C]), np.concatenate([B, D])
-    ref = np.array([igl.tri_tri_intersection_test_3d(*(x[None] for x in a), *(y[None] for y in b))[0]
+    test = igl.tri_tri_intersection_test_3d
+    ref = np.array([test(*(x[None] for x in a), *(y[None] for y in b))[0]
                     for a, b in zip(A, B, strict=True)])
     mine = triangles_intersect(A, B)
     assert 0.1 < mine.mean() < 0.9

@@ -49,7 +49,8 @@ def shell():
 
 
 def _tri_normals(points, tris):
-    return np.cross(points[tris[:, 1]] - points[tris[:, 0]], points[tris[:, 2]] - points[tris[:, 0]])
+    a, b, c = (points[tris[:, k]] for k in range(3))
+    return np.cross(b - a, c - a)
 
 
 @pytest.mark.parametrize("cell_type", ["penta6", "tet4"])

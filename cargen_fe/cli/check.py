@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 from pathlib import Path
 
 from ..errors import CargenError, InputError
@@ -38,10 +40,14 @@ def _parts_of_meshio(path: Path):
 
     from ..part import Part
 
+    buf = io.StringIO()
     try:
-        mesh = meshio.read(path)
-    except Exception as exc:  # meshio raises many types
-        raise InputError(f"{path}: cannot read as a mesh: {exc}") from None
+        # meshio prints its errors and may call sys.exit; keep both inside this command
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+            mesh = meshio.read(path)
+    except (Exception, SystemExit) as exc:
+        said = " ".join(buf.getvalue().split())
+        raise InputError(f"{path}: cannot read as a mesh: {said or exc}") from None
     parts, skipped = [], []
     counts: dict[str, int] = {}
     for block in mesh.cells:

@@ -19,6 +19,10 @@ def add_pipeline_flags(p: argparse.ArgumentParser) -> None:
                    help="direction of the pelvis displacement (default 0 0 -1)")
     p.add_argument("--material", choices=["neo-hookean", "isotropic-elastic"],
                    help="material model of bone and cartilage (default neo-hookean)")
+    p.add_argument("--tied", choices=["tied-elastic", "tied-facet-on-facet"],
+                   help="bone-cartilage contact (default tied-elastic)")
+    p.add_argument("--sliding", choices=["sliding-elastic", "sliding-facet-on-facet"],
+                   help="cartilage-cartilage contact (default sliding-elastic)")
     p.add_argument("--backend", choices=["tetgen", "ftetwild"], default="tetgen",
                    help="bone mesher (default tetgen: fast, keeps the bone surface exactly)")
     p.add_argument("--layers", type=int, default=3,
@@ -49,14 +53,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def options_from_args(args: argparse.Namespace):
     from ..pipeline import PipelineOptions
+    from .feb import overrides_from_args
 
-    over = {}
-    if args.displacement is not None:
-        over["load.displacement"] = args.displacement
-    if args.direction is not None:
-        over["load.direction"] = list(args.direction)
-    if args.material is not None:
-        over["materials.model"] = args.material
+    over = overrides_from_args(args)
     return PipelineOptions(params=params_from_args(args), units=args.units,
                            backend=args.backend, layers=args.layers,
                            cartilage_cell=args.cartilage_cell, scenario=args.scenario,

@@ -322,19 +322,23 @@ class Control:
 class Solver:
     """FEBio ``solid`` solver settings.
 
-    ``symmetric_stiffness`` ``"symmetric"`` (default) works with every linear solver: FEBio's
-    built-in skyline solver cannot factor a non-symmetric matrix, and the 1 mm neo-Hookean block
-    model converged with it. With Pardiso, ``"non-symmetric"`` keeps the full sliding-elastic
-    tangent (FEBio warns that sliding-elastic runs better so); the contacts' own
-    ``symmetric_stiffness`` flag follows this choice. ``qn_method`` BFGS with ``max_ups`` 0 is a
-    full Newton method (a fresh stiffness every iteration), the robust choice with contact;
-    ``max_refs`` 25 allows that many reformations per step; ``diverge_reform`` and
-    ``reform_each_time_step`` on; ``lstol`` 0.9 line search; convergence on displacement
-    (``dtol`` 1e-3) and energy (``etol`` 1e-2), residual test off (``rtol`` 0) because the
-    contact penalty forces make it noisy.
+    ``symmetric_stiffness`` ``"non-symmetric"`` (default) keeps the full sliding-elastic
+    tangent, so Newton converges quadratically; the contacts' own ``symmetric_stiffness``
+    flag follows this choice. With ``"symmetric"`` the contact tangent is symmetrised and the
+    iterations converge only linearly: on the four-block model (3 mm of cartilage, 1 mm push,
+    neo-Hookean, FEBio 4.11 with Pardiso) the symmetric run stalled at 98 % of the load after
+    4 minutes of retries, the non-symmetric one finished in 20 steps and 2 s. Non-symmetric
+    needs a linear solver that factors non-symmetric matrices: Pardiso, which FEBio's release
+    builds use; a FEBio built without MKL only has the skyline solver, which cannot, so set
+    ``"symmetric"`` there. ``qn_method`` BFGS with ``max_ups`` 0 is a full Newton method (a
+    fresh stiffness every iteration), the robust choice with contact; ``max_refs`` 25 allows
+    that many reformations per step; ``diverge_reform`` and ``reform_each_time_step`` on;
+    ``lstol`` 0.9 line search; convergence on displacement (``dtol`` 1e-3) and energy
+    (``etol`` 1e-2), residual test off (``rtol`` 0) because the contact penalty forces make
+    it noisy.
     """
 
-    symmetric_stiffness: str = "symmetric"
+    symmetric_stiffness: str = "non-symmetric"
     qn_method: str = "BFGS"
     max_ups: int = 0
     max_refs: int = 25

@@ -13,6 +13,7 @@ tail of the log.
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import multiprocessing as mp
 import os
 import shutil
@@ -40,6 +41,7 @@ def _start_method() -> str:
 def _child_main(func: Callable, args: tuple, kwargs: dict, conn, log_path: str,
                 workdir: str) -> None:
     os.chdir(workdir)  # TetGen writes files such as _skipped.node into the cwd
+    faulthandler.disable()  # a C++ abort should leave the mesher's own last words in the log
     fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
     os.dup2(fd, 1)
     os.dup2(fd, 2)

@@ -202,7 +202,9 @@ def _q_bad(th: QualityThresholds) -> float:
         lim.append(np.sin(np.radians(th.min_dihedral)) / sin_reg)
     if th.max_dihedral is not None:
         lim.append(np.sin(np.radians(180.0 - th.max_dihedral)) / sin_reg)
-    return 1.2 * max(lim)
+    # aim a little above the gate, but never at an unreachable target (a strict gate would
+    # make every tet "bad" and the optimiser crawl): TetGen meshes reach about 0.12-0.2
+    return min(1.2 * max(lim), 0.25)
 
 
 def _compact(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -235,11 +237,22 @@ def _check_footprint(label: str, fp_tris: np.ndarray, tets: np.ndarray, n: int) 
                            "(input surface orientation?)")
 
 
+def _guard_faces(bone: Surface, fp: np.ndarray, rings: int) -> np.ndarray:
+    """The footprint plus ``rings`` rings of faces around it (vertex-adjacent)."""
+    keep = np.zeros(bone.n_faces, dtype=bool)
+    keep[fp] = True
+    for _ in range(max(rings, 0)):
+        verts = np.zeros(bone.n_points, dtype=bool)
+        verts[bone.faces[keep].ravel()] = True
+        keep |= verts[bone.faces].any(axis=1)
+    return np.flatnonzero(keep)
+
+
 def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone", *,
                        kind: str | None = None, backend: str = "tetgen",
                        tetgen: TetgenOptions | None = None,
                        ftetwild: FtetwildOptions | None = None, repair: bool = True,
-                       timeout: float | None = None,
+                       guard_rings: int = 1, timeout: float | None = None,
                        thresholds: QualityThresholds | None = None,
                        fixed_depth: float = 5.0, load_direction: np.ndarray | None = None,
                        load_depth: float = 5.0,
@@ -266,8 +279,9 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
     if backend == "tetgen":
         surf, fp_surf = bone, fp
         if repair:
-            rr = repair_surface(bone, fp, name=name)
-            surf, fp_surf, rep_repair = rr.surface, rr.protected, rr.report
+            guard = _guard_faces(bone, fp, guard_rings)
+            rr = repair_surface(bone, guard, name=name)
+            surf, fp_surf, rep_repair = rr.surface, rr.face_map[fp], rr.report
             seconds["repair"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         nodes, tets = tetgen_tetrahedralize(surf, name=name, options=tetgen,
@@ -343,7 +357,7 @@ def _nearest_footprint(bone: Surface, fp: np.ndarray, nodes: np.ndarray,
 def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone", *,
               kind: str | None = None, backend: str = "tetgen",
               tetgen: TetgenOptions | None = None, ftetwild: FtetwildOptions | None = None,
-              repair: bool = True, timeout: float | None = None,
+              repair: bool = True, guard_rings: int = 1, timeout: float | None = None,
               thresholds: QualityThresholds | None = None, fixed_depth: float = 5.0,
               load_direction: np.ndarray | None = None, load_depth: float = 5.0,
               node_sets: Mapping[str, NodeSelector] | None = None,
@@ -366,6 +380,9 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
     tetgen, ftetwild : options, optional
     repair : bool
         Repair the surface outside the footprint before TetGen (needed for the shared hip).
+    guard_rings : int
+        Rings of faces around the footprint the repair leaves alone too, so the bone next to
+        the cartilage rim (0.1 mm thin) keeps its shape exactly.
     timeout : float, optional
         Mesher time limit in s (default 300 for TetGen, 1800 for fTetWild).
     thresholds : QualityThresholds, optional
@@ -390,7 +407,8 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
         Bad footprint, open surface, mesher failure or timeout, footprint not kept.
     """
     return mesh_bone_detailed(bone, footprint, name, role, kind=kind, backend=backend,
-                              tetgen=tetgen, ftetwild=ftetwild, repair=repair, timeout=timeout,
+                              tetgen=tetgen, ftetwild=ftetwild, repair=repair,
+                              guard_rings=guard_rings, timeout=timeout,
                               thresholds=thresholds, fixed_depth=fixed_depth,
                               load_direction=load_direction, load_depth=load_depth,
                               node_sets=node_sets, isolate=isolate).part

@@ -72,8 +72,9 @@ def _run_ftetwild(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np
               optimize=opts["optimize"], num_threads=opts["num_threads"], quiet=True)
     if opts["edge_length_abs"]:
         kw["edge_length_abs"] = opts["edge_length_abs"]
-    nodes, tets = pytetwild.tetrahedralize(np.asarray(points, dtype=np.float64),
-                                           np.asarray(faces, dtype=np.int32), **kw)
+    # writable C-contiguous copies: the binding rejects read-only arrays
+    nodes, tets = pytetwild.tetrahedralize(np.array(points, dtype=np.float64, order="C"),
+                                           np.array(faces, dtype=np.int32, order="C"), **kw)
     return np.ascontiguousarray(nodes, dtype=np.float64), np.ascontiguousarray(tets,
                                                                                dtype=np.int64)
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import logging
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -36,7 +36,6 @@ from .layered import layered_cartilage
 from .quality import (
     QualityReport,
     QualityThresholds,
-    format_report_table,
     quality_report,
     require_quality,
     write_histograms,
@@ -237,15 +236,9 @@ def mesh_hip_stage(cartilage_dir: str | os.PathLike[str], out_dir: str | os.Path
                                    "failures": [g.describe(r.part, r.n_cells)
                                                 for g in r.failures]}
                           for r in hm.reports}
-    log.info("%s", format_report_table(hm.reports))
     if strict and not hm.passed:
         try:
             require_quality(hm.reports)
         except QualityError as exc:
             raise QualityError(f"{exc}\n(meshes and report written to {out}/)") from None
     return written, summary
-
-
-def table(reports: Sequence[QualityReport]) -> str:
-    """Readable quality table (alias of :func:`format_report_table`)."""
-    return format_report_table(reports)

@@ -463,7 +463,7 @@ def _best_triangulation(n: int, qtri: dict) -> tuple[float, list[tuple[int, int,
 
 def improve_tets(points: np.ndarray, tets: np.ndarray, *, fixed: np.ndarray | None = None,
                  locked_faces: np.ndarray | None = None, q_bad: float = 0.12,
-                 max_passes: int = 6, remove_boundary: bool = True
+                 max_passes: int = 6, remove_boundary: bool = True, max_work: int = 5000
                  ) -> tuple[np.ndarray, np.ndarray, ImproveReport]:
     """Improve the tets whose quality ``q`` (see :func:`tet_q`) is below ``q_bad``.
 
@@ -482,6 +482,9 @@ def improve_tets(points: np.ndarray, tets: np.ndarray, *, fixed: np.ndarray | No
     max_passes : int
     remove_boundary : bool
         Allow deleting boundary slivers (changes the surface outside ``locked_faces``).
+    max_work : int
+        At most this many of the worst tets are worked on per pass (bounds the time when
+        the threshold is unreachable for most of the mesh).
 
     Returns
     -------
@@ -509,8 +512,8 @@ def improve_tets(points: np.ndarray, tets: np.ndarray, *, fixed: np.ndarray | No
         if not len(bad):
             break
         before = dict(w.counts)
-        w.build_region(bad, all_t)
-        order = bad[np.argsort(q[bad])]
+        order = bad[np.argsort(q[bad])][:max_work]
+        w.build_region(order, all_t)
         for ti in order.tolist():
             if not w.is_alive(ti):
                 continue

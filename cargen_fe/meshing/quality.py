@@ -586,29 +586,34 @@ def write_histograms(directory: str | os.PathLike[str], report: QualityReport,
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     limits = {g.metric: g.limit for g in report.gates}
-    for m in metrics:
-        v = np.asarray(report.values.get(m, np.zeros(0)), dtype=np.float64)
-        v = v[np.isfinite(v)]
-        fig, ax = plt.subplots(figsize=(5.0, 3.2), dpi=100)
-        if len(v):
-            log_x = m in ("aspect_ratio", "edge_ratio") and v.max() > 20
-            if log_x:
-                edges = np.logspace(0, np.log10(max(v.max(), 1.0 + 1e-9)), bins)
-                ax.set_xscale("log")
-            else:
-                edges = bins
-            ax.hist(v, bins=edges, color="#4477aa")
-            ax.set_yscale("log")
-        if m in limits:
-            ax.axvline(limits[m], color="red", lw=1.2, label=f"limit {limits[m]:g}")
-            ax.legend(loc="best", fontsize=8)
-        ax.set_title(f"{report.part}: {m} ({report.n_cells} {report.cell_type})", fontsize=9)
-        ax.set_xlabel(m + (" (deg)" if "dihedral" in m else ""))
-        ax.set_ylabel("elements")
-        fig.tight_layout()
-        target = d / f"{report.part}_{m}.png"
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format="png")
+    fig, ax = plt.subplots(figsize=(5.0, 3.2), dpi=100)
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.9)
+    try:
+        for m in metrics:
+            ax.clear()
+            v = np.asarray(report.values.get(m, np.zeros(0)), dtype=np.float64)
+            v = v[np.isfinite(v)]
+            if len(v):
+                if m in ("aspect_ratio", "edge_ratio") and v.max() > 20:
+                    edges = np.logspace(0, np.log10(max(v.max(), 1.0 + 1e-9)), bins)
+                    ax.set_xscale("log")
+                else:
+                    ax.set_xscale("linear")
+                    edges = bins
+                counts, e = np.histogram(v, bins=edges)
+                ax.stairs(counts, e, fill=True, color="#4477aa")
+                ax.set_yscale("log")
+            if m in limits:
+                ax.axvline(limits[m], color="red", lw=1.2, label=f"limit {limits[m]:g}")
+                ax.legend(loc="best", fontsize=8)
+            ax.set_title(f"{report.part}: {m} ({report.n_cells} {report.cell_type})",
+                         fontsize=9)
+            ax.set_xlabel(m + (" (deg)" if "dihedral" in m else ""))
+            ax.set_ylabel("elements")
+            target = d / f"{report.part}_{m}.png"
+            with atomic_path(target) as tmp:
+                fig.savefig(tmp, format="png")
+            out.append(target)
+    finally:
         plt.close(fig)
-        out.append(target)
     return out

@@ -105,7 +105,7 @@ def orient_positive(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, i
 def _run_tetgen(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np.ndarray, np.ndarray]:
     import tetgen
 
-    tg = tetgen.TetGen(points, faces)
+    tg = tetgen.TetGen(np.array(points, dtype=np.float64), np.array(faces, dtype=np.int32))
     kw = dict(plc=True, quality=True, nobisect=opts["preserve_surface"],
               minratio=opts["min_ratio"], mindihedral=opts["min_dihedral"],
               optmaxdihedral=opts["opt_max_dihedral"], steinerleft=opts["steiner_left"],

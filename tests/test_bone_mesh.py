@@ -1,0 +1,251 @@
+"""Bone meshing: footprint kept exactly, node sets, child-process safety, real hip (slow)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from cargen_fe.errors import MeshingError
+from cargen_fe.meshing._child import run_in_child
+from cargen_fe.meshing.bone import (
+    femur_fixed_nodes,
+    long_axis,
+    mesh_bone,
+    mesh_bone_detailed,
+    pelvis_load_nodes,
+)
+from cargen_fe.meshing.optimize import boundary_faces, face_keys, improve_tets, tet_q
+from cargen_fe.meshing.quality import quality_report
+from cargen_fe.surface import Surface
+
+
+@pytest.fixture(scope="module")
+def femur():
+    from cargen_fe.phantom import hip_phantom
+
+    return hip_phantom(2.0).femur  # head radius 24 at the origin, distal cut at z = -80
+
+
+@pytest.fixture(scope="module")
+def pelvis():
+    from cargen_fe.phantom import hip_phantom
+
+    return hip_phantom(2.0).pelvis
+
+
+def head_cap(s: Surface, z: float = 12.0) -> np.ndarray:
+    c = s.face_centroids
+    return np.flatnonzero((c[:, 2] > z) & (np.linalg.norm(c, axis=1) > 20))
+
+
+@pytest.fixture(scope="module")
+def femur_mesh(femur):
+    return mesh_bone_detailed(femur, head_cap(femur), "femur_bone", kind="femur")
+
+
+def test_footprint_is_the_bone_faces_bit_for_bit(femur, femur_mesh):
+    part = femur_mesh.part
+    fp = head_cap(femur)
+    tri = part.surfaces["footprint"]
+    assert tri.shape == (len(fp), 3)
+    assert np.array_equal(part.points[tri], femur.points[femur.faces[fp]])
+    assert femur_mesh.footprint_distance == 0.0
+    # they are boundary faces of the tets, with normals out of the bone
+    n = part.n_points
+    assert np.isin(face_keys(tri, n), face_keys(boundary_faces(part.cells, n), n)).all()
+    nrm = np.cross(part.points[tri[:, 1]] - part.points[tri[:, 0]],
+                   part.points[tri[:, 2]] - part.points[tri[:, 0]])
+    assert np.all(np.einsum("ij,ij->i", nrm, part.points[tri].mean(axis=1)) > 0)
+
+
+def test_bone_mesh_quality_and_fixed_set(femur_mesh):
+    part = femur_mesh.part
+    assert part.cell_type == "tet4" and part.role == "bone"
+    rep = quality_report(part)
+    assert rep.passed, rep.message()
+    fixed = part.node_sets["fixed"]
+    z = part.points[:, 2]
+    assert len(fixed) > 10
+    assert z[fixed].max() <= z.min() + 5.0 + 1e-9  # the distal cut, opposite the head
+    assert np.all(np.isin(np.flatnonzero(z < z.min() + 4.0), fixed))
+    s = femur_mesh.summary()
+    assert s["footprint_distance_mm"] == 0 and s["node_sets"]["fixed"] == len(fixed)
+    assert {"tetgen", "improve", "total"} <= set(s["seconds"])
+
+
+def test_pelvis_load_set(pelvis):
+    cap = np.flatnonzero(np.linalg.norm(pelvis.face_centroids, axis=1) < 27)  # the socket
+    part = mesh_bone(pelvis, cap, "pelvis_bone", kind="pelvis", repair=False)
+    load = part.node_sets["load"]
+    z = part.points[:, 2]
+    assert len(load) > 10 and z[load].min() >= z.max() - 5.0 - 1e-9
+    # a custom selector and another load direction
+    part2 = mesh_bone(pelvis, cap, "p2", node_sets={
+        "side": lambda pts, c: pelvis_load_nodes(pts, c, (-1.0, 0, 0), 3.0)})
+    x = part2.points[:, 0]
+    assert x[part2.node_sets["side"]].min() >= x.max() - 3.0 - 1e-9
+
+
+def test_node_set_functions():
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(2000, 3)) * [2, 2, 30]  # long in z
+    c, ax = long_axis(pts)
+    assert abs(abs(ax[2]) - 1) < 1e-2
+    fixed = femur_fixed_nodes(pts, np.array([0, 0, 50.0]), 5.0)
+    assert pts[fixed, 2].max() <= pts[:, 2].min() + 5 + 1e-9
+    fixed2 = femur_fixed_nodes(pts, np.array([0, 0, -50.0]), 5.0)
+    assert pts[fixed2, 2].min() >= pts[:, 2].max() - 5 - 1e-9
+    with pytest.raises(ValueError):
+        pelvis_load_nodes(pts, np.zeros(3), (0, 0, 0))
+
+
+def test_bad_inputs(femur):
+    with pytest.raises(MeshingError, match="outside"):
+        mesh_bone(femur, np.array([femur.n_faces]), "femur_bone")
+    with pytest.raises(MeshingError, match="empty footprint"):
+        mesh_bone(femur, np.array([], dtype=int), "femur_bone")
+    with pytest.raises(MeshingError, match="unknown backend"):
+        mesh_bone(femur, head_cap(femur), "femur_bone", backend="gmsh")
+    opened = Surface(femur.points, femur.faces[1:], "open")
+    with pytest.raises(MeshingError, match="not closed"):
+        mesh_bone(opened, np.array([0]), "femur_bone")
+
+
+def test_timeout_becomes_meshing_error(femur):
+    t = time.perf_counter()
+    with pytest.raises(MeshingError, match=r"femur_bone: TetGen timed out after 0.01 s"):
+        mesh_bone(femur, head_cap(femur), "femur_bone", timeout=0.01)
+    assert time.perf_counter() - t < 20
+
+
+def _crash():
+    os._exit(7)
+
+
+def _killed():
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _raise():
+    raise ValueError("no tets today")
+
+
+def _sleep():
+    time.sleep(30)
+
+
+def test_child_crash_error_and_hang():
+    with pytest.raises(MeshingError, match=r"p: Tool crashed \(exit code 7\)"):
+        run_in_child(_crash, label="p", tool="Tool", timeout=30)
+    with pytest.raises(MeshingError, match="killed by signal SIGKILL"):
+        run_in_child(_killed, label="p", tool="Tool", timeout=30)
+    with pytest.raises(MeshingError, match="p: Tool failed: ValueError: no tets today"):
+        run_in_child(_raise, label="p", tool="Tool", timeout=30)
+    t = time.perf_counter()
+    with pytest.raises(MeshingError, match="timed out after 0.5 s"):
+        run_in_child(_sleep, label="p", tool="Tool", timeout=0.5)
+    assert time.perf_counter() - t < 10
+    assert run_in_child(np.add, 2, 3, label="p", tool="Tool", timeout=30) == 5
+
+
+def test_tetgen_writes_nothing_in_the_cwd(tmp_path, monkeypatch, femur):
+    from cargen_fe.meshing.tetgen_backend import tetrahedralize
+
+    monkeypatch.chdir(tmp_path)
+    p = femur.points.copy()
+    top = int(np.argmax(p[:, 2]))
+    p[top] = [0.0, 0.0, -100.0]  # pulled through the whole bone: TetGen refuses
+    # TetGen refuses ("self-intersections") or even aborts (malloc corruption seen here)
+    with pytest.raises(MeshingError, match="bad: TetGen (failed|crashed)"):
+        tetrahedralize(Surface(p, femur.faces), name="bad", timeout=60)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_improve_tets_removes_a_planted_sliver():
+    import igl
+
+    from cargen_fe.meshing.tetgen_backend import tetrahedralize
+
+    v, f = igl.icosahedron()
+    v, f = igl.upsample(v, f)
+    s = Surface(v / np.linalg.norm(v, axis=1, keepdims=True) * 10, f.astype(np.int64))
+    nodes, tets = tetrahedralize(s, timeout=60)
+    interior = np.setdiff1d(np.arange(len(nodes)), np.unique(s.faces))
+    assert len(interior)
+    # flatten the star of an interior vertex onto one of its neighbours' planes
+    bad = nodes.copy()
+    k = interior[0]
+    star = tets[np.any(tets == k, axis=1)]
+    other = star[0][star[0] != k]
+    bad[k] = bad[other].mean(axis=0) + 1e-3 * (bad[k] - bad[other].mean(axis=0))
+    q0 = tet_q(bad, tets)
+    if q0.min() <= 0:
+        pytest.skip("planted vertex inverted a tet")
+    p2, t2, rep = improve_tets(bad, tets)
+    assert rep.bad_before >= 1 and rep.bad_after == 0
+    assert np.array_equal(p2[: s.n_points], s.points)  # surface untouched
+    assert tet_q(p2, t2).min() > 0.12 - 1e-9
+
+
+def test_ftetwild_backend_on_a_sphere():
+    pytest.importorskip("pytetwild")
+    import igl
+
+    v, f = igl.icosahedron()
+    for _ in range(2):
+        v, f = igl.upsample(v, f)
+    s = Surface(v / np.linalg.norm(v, axis=1, keepdims=True) * 10, f.astype(np.int64), "ball")
+    fp = np.flatnonzero(s.face_centroids[:, 2] > 7)
+    res = mesh_bone_detailed(s, fp, "ball", backend="ftetwild", timeout=300)
+    part = res.part
+    assert quality_report(part).passed
+    from cargen_fe.meshing.quality import cell_metrics
+
+    assert np.all(cell_metrics(part.points, part.cells, "tet4")["volume"] > 0)
+    assert len(part.surfaces["footprint"]) > 0
+    assert 0 <= res.footprint_distance < 0.5  # rebuilt surface: close, not coincident
+    assert res.notes
+
+
+# ----------------------------------------------------------------------------- real hip
+def _made_up_footprint(bone: Surface, other: Surface, delta: float) -> np.ndarray:
+    """Faces whose barycentre is within ``delta`` of the other bone (step 1 of the method)."""
+    import igl
+
+    d2, _, _ = igl.point_mesh_squared_distance(bone.face_centroids, other.points, other.faces)
+    return np.flatnonzero(np.sqrt(d2) < delta)
+
+
+@pytest.fixture(scope="module")
+def shared_bones(hip_dir):
+    from cargen_fe.io import read_surface
+
+    femur, _ = read_surface(hip_dir / "lfemur.stl")
+    pelvis, _ = read_surface(hip_dir / "lpelvis.stl")
+    return femur, pelvis
+
+
+@pytest.mark.slow
+@pytest.mark.needs_shared
+@pytest.mark.parametrize("which", ["femur", "pelvis"])
+def test_shared_hip_bone(shared_bones, which):
+    femur, pelvis = shared_bones
+    bone, other, delta = (femur, pelvis, 4.2) if which == "femur" else (pelvis, femur, 3.0)
+    fp = _made_up_footprint(bone, other, delta)
+    assert len(fp) > 1000
+    t = time.perf_counter()
+    res = mesh_bone_detailed(bone, fp, f"{which}_bone", kind=which)
+    dt = time.perf_counter() - t
+    part = res.part
+    rep = quality_report(part)
+    assert rep.passed, rep.message()
+    assert res.footprint_distance == 0.0
+    assert np.array_equal(part.points[part.surfaces["footprint"]], bone.points[bone.faces[fp]])
+    assert res.repair.intersections_after == 0
+    assert part.n_cells < 400_000
+    assert part.node_sets["fixed" if which == "femur" else "load"].size > 50
+    assert dt < 60, f"{dt:.1f} s"
