@@ -17,8 +17,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                        "Solves when FEBio is found; otherwise says where the .feb is.")
     p.add_argument("output", nargs="?", type=Path, default=Path("cargen-demo"),
                    metavar="OUTDIR", help="output folder (default ./cargen-demo)")
-    p.add_argument("--edge", type=float, default=1.5,
-                   help="phantom triangle edge length in mm (default 1.5)")
+    p.add_argument("--edge", type=float, default=2.5,
+                   help="phantom triangle edge length in mm (default 2.5)")
     add_pipeline_flags(p)
     add_output_flags(p)
     p.set_defaults(solve=None)

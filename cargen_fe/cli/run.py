@@ -78,11 +78,11 @@ def summary_table(result) -> str:
                      f"{m['min_bone_distance']:.2f} mm")
     if "mesh" in st:
         lines.append("")
-        lines.append(f"{'part':<13}{'elements':>10}{'type':>8}{'min dihedral':>14}"
+        lines.append(f"{'part':<13}{'elements':>10}{'min dihedral':>14}{'max dihedral':>14}"
                      f"{'min sc.Jac':>12}{'quality':>9}")
-        for name, q in st["mesh"].summary.get("parts", {}).items():
-            lines.append(f"{name:<13}{q['n_cells']:>10}{q['cell_type']:>8}"
-                         f"{q['min_dihedral']:>14.1f}{q['min_scaled_jacobian']:>12.2f}"
+        for name, q in st["mesh"].summary.get("quality", {}).items():
+            lines.append(f"{name:<13}{q['cells']:>10}{q['min_dihedral']:>14.1f}"
+                         f"{q['max_dihedral']:>14.1f}{q['min_scaled_jacobian']:>12.2f}"
                          f"{'pass' if q['passed'] else 'FAIL':>9}")
     if "feb" in st:
         f = st["feb"].summary
