@@ -33,6 +33,8 @@ class CartilageError(GeometryError):
 class MeshingError(CargenError):
     """A volumetric mesher failed, timed out, is missing, or returned nothing usable."""
 
+    exit_code = 1
+
 
 class QualityError(MeshingError):
     """Element quality is below the configured thresholds."""

@@ -37,9 +37,9 @@ STAGES = {"cartilage": "1_cartilage", "mesh": "2_mesh", "feb": "3_feb", "solve":
 HINTS = {
     "cartilage": "check the bone files and their units; see measures.json of a good run, and "
                  "the README's Parameters section",
-    "mesh": "try --backend ftetwild, or check the cartilage surfaces in 1_cartilage/",
+    "mesh": "--backend ftetwild, or check the cartilage surfaces in 1_cartilage/",
     "feb": "run 'cargen-fe check 3_feb/model.feb' for the list of problems",
-    "solve": "open 4_solve/model.log; try a smaller --displacement or the other material model",
+    "solve": "open 4_solve/model.log; a smaller --displacement or the other material model",
 }
 
 

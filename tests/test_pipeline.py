@@ -1,0 +1,105 @@
+"""The pipeline end to end on the phantom: stages, provenance, skipping, failures, CLI."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from helpers import phantom
+
+from cargen_fe.cli import main
+from cargen_fe.errors import MeshingError, PipelineError
+from cargen_fe.io import write_surface
+from cargen_fe.pipeline import PipelineOptions, run_pipeline
+
+
+@pytest.fixture()
+def bones(tmp_path):
+    ph = phantom(2.5)
+    return (write_surface(tmp_path / "femur.ply", ph.femur),
+            write_surface(tmp_path / "pelvis.ply", ph.pelvis))
+
+
+def test_pipeline_end_to_end_and_resume(tmp_path, bones):
+    out = tmp_path / "out"
+    res = run_pipeline(*bones, out, PipelineOptions())
+    assert [s.status for s in res.stages.values()] == ["ran", "ran", "ran"]
+    for folder in ("1_cartilage", "2_mesh", "3_feb"):
+        prov = json.loads((out / folder / "provenance.json").read_text())
+        assert prov["inputs"] and prov["versions"]["cargen_fe"]
+    assert (out / "3_feb" / "model.feb").exists()
+    q = res.stages["mesh"].summary["quality"]
+    assert all(v["passed"] for v in q.values())
+    from cargen_fe.febio.validate import errors_of, validate_feb
+
+    assert not errors_of(validate_feb(out / "3_feb" / "model.feb"))
+
+    again = run_pipeline(*bones, out, PipelineOptions())
+    assert [s.status for s in again.stages.values()] == ["skipped"] * 3
+    assert again.stages["cartilage"].summary == res.stages["cartilage"].summary
+
+    # a changed parameter reruns the cartilage stage and, as its output changed, the rest
+    p = PipelineOptions(params=PipelineOptions().params.override("femoral", trim_width=3.0))
+    third = run_pipeline(*bones, out, p)
+    assert third.stages["cartilage"].status == "ran"
+    assert third.stages["cartilage"].summary != res.stages["cartilage"].summary
+    assert third.stages["mesh"].status == "ran"
+
+    forced = run_pipeline(*bones, out, PipelineOptions(force=True), stop_after="cartilage")
+    assert forced.stages["cartilage"].status == "ran" and "mesh" not in forced.stages
+
+
+def test_failure_in_a_middle_stage_keeps_earlier_outputs(tmp_path, bones, monkeypatch):
+    out = tmp_path / "out"
+    run_pipeline(*bones, out, PipelineOptions(), stop_after="cartilage")
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "1_cartilage").iterdir()}
+
+    import cargen_fe.meshing.hip as mh
+
+    def boom(*a, **k):
+        raise MeshingError("femur_bone: TetGen crashed (injected)")
+
+    monkeypatch.setattr(mh, "mesh_hip_stage", boom)
+    with pytest.raises(PipelineError) as exc:
+        run_pipeline(*bones, out, PipelineOptions())
+    assert exc.value.stage == "mesh" and "injected" in str(exc.value)
+    assert "try:" in str(exc.value)
+    after = {p.name: p.stat().st_mtime_ns for p in (out / "1_cartilage").iterdir()}
+    assert after == before  # skipped, untouched
+    assert not (out / "2_mesh" / "provenance.json").exists()
+
+    # through the CLI: one line naming the stage, exit code of the cause (1: a check failed)
+    rc = main(["run", str(bones[0]), str(bones[1]), "-o", str(out), "-q"])
+    assert rc == 1
+
+
+def test_cli_run_json_and_exit_codes(tmp_path, bones, capsys):
+    out = tmp_path / "out"
+    rc = main(["run", str(bones[0]), str(bones[1]), "-o", str(out), "--json"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data["stages"]) == {"cartilage", "mesh", "feb"}
+    assert data["stages"]["feb"]["summary"]["elements"] > 1000
+    rc = main(["run", str(tmp_path / "missing.stl"), str(bones[1]), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "stage 'cartilage' failed" in err and "missing.stl" in err
+    assert main([]) == 2
+
+
+def test_demo_without_febio(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("FEBIO_PATH", str(tmp_path / "no-febio-here"))
+    monkeypatch.setenv("PATH", "/usr/bin:/bin")
+    rc = main(["demo", str(tmp_path / "demo"), "--edge", "3.0"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "FEBio not found" in out and "model.feb" in out
+    assert (tmp_path / "demo" / "3_feb" / "model.feb").exists()
+
+
+@pytest.mark.needs_febio
+@pytest.mark.slow
+def test_demo_solves_with_febio(tmp_path, capsys):
+    rc = main(["demo", str(tmp_path / "demo"), "--edge", "3.0", "--json", "--timeout", "3000"])
+    data = json.loads(capsys.readouterr().out)
+    assert rc == 0, data["stages"].get("solve")
+    assert data["stages"]["solve"]["summary"]["status"] == "normal"
