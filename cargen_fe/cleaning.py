@@ -123,7 +123,7 @@ def _boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     bnd = he[cnt[inv] == 1]
     if len(bnd) == 0:
         return []
-    nxt = {}
+    nxt: dict[int, list[int]] = {}
     for a, b in bnd:  # boundary edges only: small
         nxt.setdefault(int(a), []).append(int(b))
     loops = []
@@ -312,7 +312,7 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
     """
     points = np.asarray(points, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
-    rep = dict(name=name, points_in=len(points), faces_in=len(faces))
+    rep: dict = dict(name=name, points_in=len(points), faces_in=len(faces))
     if len(faces) == 0:
         raise InputError(f"{name}: the mesh has no faces")
     if not np.all(np.isfinite(points)):

@@ -57,7 +57,7 @@ def _zip(a: np.ndarray, b: np.ndarray, ang_a: np.ndarray, ang_b: np.ndarray) -> 
         np.c_[a[i % na], a[(i + 1) % na], b[j % nb]],
         np.c_[a[i % na], b[(j + 1) % nb], b[j % nb]],
     )
-    return tri
+    return np.asarray(tri)
 
 
 def revolve(profile: np.ndarray, h: float, name: str = "surface") -> Surface:

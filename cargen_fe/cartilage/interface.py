@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -117,7 +118,7 @@ def _clip_to_side(c: Cartilage, own: SurfaceDistance, other: SurfaceDistance, s:
 
 
 def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
-                         pair: BonePair | None = None) -> dict[str, np.ndarray]:
+                         pair: BonePair | None = None) -> dict[str, Any]:
     """Find the top vertices of each cartilage that break the interface rules.
 
     Returns

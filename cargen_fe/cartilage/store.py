@@ -92,7 +92,7 @@ def write_cartilage_dir(outdir: str | os.PathLike[str], hip: HipCartilage,
             write_surface(stage / f"{c.name}_top.ply", c.top_surface)
             for k in ("bone_faces", "vertices", "normals", "thickness", "extruded"):
                 arrays[f"{c.name}_{k}"] = getattr(c, k)
-        np.savez_compressed(stage / "cartilage.npz", **arrays)
+        np.savez_compressed(stage / "cartilage.npz", **arrays)  # type: ignore[arg-type]
         (stage / "params.toml").write_text(params_to_toml(hip.params), encoding="utf-8")
         measures = hip.measures_dict()
         if extra:

@@ -274,6 +274,7 @@ def candidate_pairs(points_a: np.ndarray, faces_a: np.ndarray,
     if self_mode:
         lo_b, hi_b, c_b, r_b = lo_a, hi_a, c_a, r_a
     else:
+        assert points_b is not None and faces_b is not None
         lo_b, hi_b = _boxes(points_b, faces_b)
         c_b = 0.5 * (lo_b + hi_b)
         r_b = 0.5 * np.linalg.norm(hi_b - lo_b, axis=1)
@@ -358,6 +359,7 @@ def intersecting_pairs(points_a: np.ndarray, faces_a: np.ndarray,
     else:
         if faces_b is None:
             raise ValueError("points_b given without faces_b")
+        assert points_b is not None
         pb = check_points(points_b, "points_b")
         fb = check_faces(faces_b, len(pb), "faces_b")
     if only is not None and not self_mode:

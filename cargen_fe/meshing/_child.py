@@ -113,7 +113,7 @@ def run_in_child(func: Callable, *args: Any, label: str, tool: str, timeout: flo
     log_path = Path(workdir) / "mesher.log"
     log_name = str(log_path)
     recv_conn, send_conn = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child_main,
+    proc = ctx.Process(target=_child_main,  # type: ignore[attr-defined]
                        args=(func, args, kwargs, send_conn, log_name, workdir),
                        daemon=True, name=f"{tool}-{label}")
     t0 = time.monotonic()

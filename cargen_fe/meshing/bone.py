@@ -137,7 +137,7 @@ def femur_fixed_nodes(points: np.ndarray, footprint_center: np.ndarray, depth: f
 
 
 def pelvis_load_nodes(points: np.ndarray, footprint_center: np.ndarray,
-                      load_direction: np.ndarray = (0.0, 0.0, -1.0),
+                      load_direction: np.ndarray | tuple[float, float, float] = (0.0, 0.0, -1.0),
                       depth: float = 5.0) -> np.ndarray:
     """Nodes farthest from the joint against the loading direction (top of the pelvis).
 

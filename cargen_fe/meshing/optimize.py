@@ -268,7 +268,7 @@ class _Work:
                 cand.append(best_x + steps * (apex - best_x))
             d = np.vstack(dirs)
             d /= np.linalg.norm(d, axis=1, keepdims=True)
-            cand = np.vstack(cand + [best_x + h * d, best_x + 0.4 * h * d])
+            cand = np.vstack(cand + [best_x + h * d, best_x + 0.4 * h * d])  # type: ignore[assignment]
             many = np.repeat(coords[None], len(cand), axis=0)
             many[:, pos] = np.repeat(cand, pos.sum(), axis=0).reshape(len(cand), -1, 3)
             qall = _q_from_coords(many.reshape(-1, 4, 3)).reshape(len(cand), -1)
@@ -382,7 +382,7 @@ class _Work:
         for tet in old:
             new.append(tuple(m if v == b else v for v in tet))
             new.append(tuple(m if v == a else v for v in tet))
-        ids = self.replace(around, new)
+        ids = self.replace(around, new)  # type: ignore[arg-type]
         self.smooth_vertex(m)
         if self.q_of([self.get(ti) for ti in ids]).min() <= old_q + 1e-9:
             self.replace(ids, old)  # undo; the appended vertex stays unused
@@ -408,7 +408,7 @@ class _Work:
         if nb == 2:
             # the new boundary edge (shared by the two inner faces) must not exist already
             e = tuple(sorted(set(inner[0]) & set(inner[1])))
-            if self.bedge.get(e, 0) > 0:
+            if self.bedge.get(e, 0) > 0:  # type: ignore[arg-type]
                 return False
         elif nb == 3:
             apex = [v for k, v in enumerate(tet) if on_b[k] is False][0]
@@ -452,7 +452,7 @@ def _best_triangulation(n: int, qtri: dict) -> tuple[float, list[tuple[int, int,
     for gap in range(2, n):
         for i in range(0, n - gap):
             j = i + gap
-            cur = (-np.inf, [])
+            cur: tuple[float, list] = (-np.inf, [])
             for k in range(i + 1, j):
                 q = min(qtri[(i, k, j)], best[(i, k)][0], best[(k, j)][0])
                 if q > cur[0]:

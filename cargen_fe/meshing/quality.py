@@ -163,6 +163,7 @@ def _corner_tet_worst(x: np.ndarray, cell_type: str) -> tuple[np.ndarray, np.nda
         rr, ar = _tet_radius_aspect(x[:, c[0]], x[:, c[1]], x[:, c[2]], x[:, c[3]])
         rr_min = rr if rr_min is None else np.minimum(rr_min, rr)
         ar_max = ar if ar_max is None else np.maximum(ar_max, ar)
+    assert rr_min is not None and ar_max is not None
     return rr_min, ar_max
 
 
@@ -216,12 +217,12 @@ def _face_normals(x: np.ndarray, face: tuple[int, ...], centroid: np.ndarray) ->
 def _dihedrals(x: np.ndarray, cell_type: str) -> np.ndarray:
     """(k, n_edges) dihedral angles in degrees."""
     cen = x.mean(axis=1)
-    normals = [_face_normals(x, f, cen) for f in _FACES[cell_type]]
+    normals = [_face_normals(x, f, cen) for f in _FACES[cell_type]]  # type: ignore[attr-defined]
     if cell_type == "tet4":
         # face k is opposite vertex k (faces listed that way); edge (a,b): faces of the others
         pairs = [tuple(sorted(set(range(4)) - {a, b})) for a, b in _EDGES["tet4"]]
     else:
-        pairs = _EDGE_FACES[cell_type]
+        pairs = _EDGE_FACES[cell_type]  # type: ignore[assignment]
     out = np.empty((len(x), len(pairs)))
     for k, (i, j) in enumerate(pairs):
         ni, nj = normals[i], normals[j]
@@ -509,7 +510,8 @@ def quality_report(part_or_points: Part | np.ndarray, cells: np.ndarray | None =
                 cen = cell_centroids(points, cells)
             gates.append(GateResult(metric, op, limit, len(bad), tuple(int(i) for i in worst),
                                     tuple(float(v[i]) for i in worst),
-                                    tuple(tuple(float(c) for c in cen[i]) for i in worst)))
+                                    tuple(tuple(float(c) for c in cen[i])  # type: ignore[misc]
+                                          for i in worst)))
         else:
             gates.append(GateResult(metric, op, limit, 0))
     summaries = {m: MetricSummary.of(values[m]) for m in METRICS}
@@ -599,7 +601,7 @@ def write_histograms(directory: str | os.PathLike[str], report: QualityReport,
                     ax.set_xscale("log")
                 else:
                     ax.set_xscale("linear")
-                    edges = bins
+                    edges = bins  # type: ignore[assignment]
                 counts, e = np.histogram(v, bins=edges)
                 ax.stairs(counts, e, fill=True, color="#4477aa")
                 ax.set_yscale("log")

@@ -68,7 +68,7 @@ def _write_npz(path: Path, part: Part) -> None:
     for i, v in enumerate(part.node_sets.values()):
         arrays[f"node_set_{i}"] = v
     with atomic_path(path) as tmp:
-        np.savez(tmp, **arrays)
+        np.savez(tmp, **arrays)  # type: ignore[arg-type]
 
 
 def _write_vtu(path: Path, part: Part, values: dict[str, np.ndarray]) -> None:
