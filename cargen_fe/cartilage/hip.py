@@ -101,6 +101,24 @@ def _check(mask: np.ndarray, cart: str, step: str, detail: str) -> None:
         raise CartilageError(f"{cart} cartilage: step '{step}' left no faces ({detail})")
 
 
+def _attached_region(bone: Surface, other: Surface, to_other: SurfaceDistance, delta: float,
+                     trim_width: float, cart: str, names: tuple[str, str]
+                     ) -> tuple[np.ndarray, dict]:
+    """Distance filtering, trimming, ear removal and largest component (step 1)."""
+    mask, closest = distance_filter(bone, other, to_other, delta)
+    _check(mask, cart, "distance filtering",
+           f"no {names[0]} face within delta = {delta} mm of the {names[1]}; the closest is "
+           f"{closest:.2f} mm away: are the bones in their natural relative position?")
+    info: dict = {"filtered_area": _step_area(bone, mask)}
+    region = trim(bone, mask, trim_width)
+    _check(region, cart, "trimming", f"trim_width = {trim_width} mm removed all "
+           f"{info['filtered_area']:.0f} mm^2 of the distance-filtered region")
+    region = remove_ears(bone, region)
+    region = largest_component(bone, region)
+    _check(region, cart, "largest component", "no faces left after ear removal")
+    return region, info
+
+
 def _thickness_field(bone: Surface, region: np.ndarray, extrude: np.ndarray,
                      to_other: SurfaceDistance, factor: float, order: int,
                      rim: float, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -139,17 +157,8 @@ def femoral_cartilage(pair: BonePair, params: FemoralParams | None = None) -> Ca
     tm = pair.timings
     name = "femoral"
     t0 = time.perf_counter()
-    mask, closest = distance_filter(femur, pelvis, pair.to_pelvis, p.delta)
-    _check(mask, name, "distance filtering",
-           f"no femur face within delta = {p.delta} mm of the pelvis; the closest is "
-           f"{closest:.2f} mm away: are the bones in their natural relative position?")
-    info = {"filtered_area": _step_area(femur, mask)}
-    region = trim(femur, mask, p.trim_width)
-    _check(region, name, "trimming", f"trim_width = {p.trim_width} mm removed all "
-           f"{info['filtered_area']:.0f} mm^2 of the distance-filtered region")
-    region = remove_ears(femur, region)
-    region = largest_component(femur, region)
-    _check(region, name, "largest component", "no faces left after ear removal")
+    region, info = _attached_region(femur, pelvis, pair.to_pelvis, p.delta, p.trim_width,
+                                    name, ("femur", "pelvis"))
     info["initial_area"] = _step_area(femur, region)
     tm["femoral: filter, trim"] = time.perf_counter() - t0
 
@@ -199,17 +208,8 @@ def acetabular_cartilage(pair: BonePair, params: AcetabularParams | None = None)
     tm = pair.timings
     name = "acetabular"
     t0 = time.perf_counter()
-    mask, closest = distance_filter(pelvis, femur, pair.to_femur, p.delta)
-    _check(mask, name, "distance filtering",
-           f"no pelvis face within delta = {p.delta} mm of the femur; the closest is "
-           f"{closest:.2f} mm away: are the bones in their natural relative position?")
-    info = {"filtered_area": _step_area(pelvis, mask)}
-    region = trim(pelvis, mask, p.trim_width)
-    _check(region, name, "trimming", f"trim_width = {p.trim_width} mm removed all "
-           f"{info['filtered_area']:.0f} mm^2 of the distance-filtered region")
-    region = remove_ears(pelvis, region)
-    region = largest_component(pelvis, region)
-    _check(region, name, "largest component", "no faces left after ear removal")
+    region, info = _attached_region(pelvis, femur, pair.to_femur, p.delta, p.trim_width,
+                                    name, ("pelvis", "femur"))
     extrude = trim(pelvis, region, p.extrusion_trim_width)
     _check(extrude, name, "extrusion trimming",
            f"extrusion_trim_width = {p.extrusion_trim_width} mm removed the whole "

@@ -23,6 +23,15 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="folder written by the meshing stage (cargen-fe mesh)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="FEB",
                    help="the .feb file to write; its name also prefixes the logfiles")
+    add_scenario_flags(p)
+    p.add_argument("--force", action="store_true",
+                   help="write the model even when a pre-solve check finds an error")
+    add_output_flags(p)
+    return p
+
+
+def add_scenario_flags(p: argparse.ArgumentParser) -> None:
+    """The scenario options shared by ``feb``, ``run`` and ``demo``."""
     p.add_argument("--scenario", type=Path, metavar="FILE",
                    help="scenario TOML; missing values keep the hip-stance defaults")
     p.add_argument("--displacement", type=float, metavar="MM",
@@ -35,10 +44,6 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="bone-cartilage contact (default tied-elastic)")
     p.add_argument("--sliding", choices=["sliding-elastic", "sliding-facet-on-facet"],
                    help="cartilage-cartilage contact (default sliding-elastic)")
-    p.add_argument("--force", action="store_true",
-                   help="write the model even when a pre-solve check finds an error")
-    add_output_flags(p)
-    return p
 
 
 def overrides_from_args(args: argparse.Namespace) -> dict:

@@ -11,18 +11,9 @@ HELP = "run the whole pipeline: cartilage, meshes, quality gate, .feb (and --sol
 
 
 def add_pipeline_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenario", type=Path, metavar="FILE",
-                   help="scenario TOML (materials, contacts, load); default: hip stance")
-    p.add_argument("--displacement", type=float, metavar="MM",
-                   help="pelvis displacement toward the femur in mm (default 1)")
-    p.add_argument("--direction", type=float, nargs=3, metavar=("X", "Y", "Z"),
-                   help="direction of the pelvis displacement (default 0 0 -1)")
-    p.add_argument("--material", choices=["neo-hookean", "isotropic-elastic"],
-                   help="material model of bone and cartilage (default neo-hookean)")
-    p.add_argument("--tied", choices=["tied-elastic", "tied-facet-on-facet"],
-                   help="bone-cartilage contact (default tied-elastic)")
-    p.add_argument("--sliding", choices=["sliding-elastic", "sliding-facet-on-facet"],
-                   help="cartilage-cartilage contact (default sliding-elastic)")
+    from .feb import add_scenario_flags
+
+    add_scenario_flags(p)
     p.add_argument("--backend", choices=["tetgen", "ftetwild"], default="tetgen",
                    help="bone mesher (default tetgen: fast, keeps the bone surface exactly)")
     p.add_argument("--layers", type=int, default=3,
