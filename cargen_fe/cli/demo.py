@@ -25,9 +25,26 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
+def _write_if_changed(path: Path, surface) -> Path:
+    """Keep an identical earlier file (meshio stamps the time into PLY headers, and a new
+    file would make the pipeline redo every stage)."""
+    import numpy as np
+
+    from ..errors import InputError
+    from ..io import read_raw_surface, write_surface
+
+    if path.exists():
+        try:
+            pts, faces = read_raw_surface(path)
+            if np.array_equal(pts, surface.points) and np.array_equal(faces, surface.faces):
+                return path
+        except InputError:
+            pass
+    return write_surface(path, surface)
+
+
 def run(args: argparse.Namespace) -> int:
     from ..febio.runner import find_febio
-    from ..io import write_surface
     from ..phantom import hip_phantom
     from ..pipeline import PipelineOptions, run_pipeline
     from .run import options_from_args
@@ -35,8 +52,8 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.output
     ph = hip_phantom(args.edge)
     inp = out / "input"
-    femur = write_surface(inp / "phantom_femur.ply", ph.femur)
-    pelvis = write_surface(inp / "phantom_pelvis.ply", ph.pelvis)
+    femur = _write_if_changed(inp / "phantom_femur.ply", ph.femur)
+    pelvis = _write_if_changed(inp / "phantom_pelvis.ply", ph.pelvis)
     say(args, f"phantom hip written to {inp}/ ({ph.femur.n_faces} + {ph.pelvis.n_faces} "
               "triangles)")
     args.params = None

@@ -406,7 +406,7 @@ def _reactions(logfiles: Mapping[str, LogData], t: float, index: int, n_states: 
     var = next((v for v in plot.variables("node") if "reaction force" in v), None)
     if var is not None and var in plot.states[state].node_data:
         rf = np.asarray(plot.states[state].node_data[var], dtype=np.float64)
-        for ns in held:
+        for ns in dict.fromkeys(held):  # a set held in x, y and z is listed once
             idx = plot.mesh.node_sets.get(ns)
             if idx is None or rf.shape[1] < 3:
                 continue

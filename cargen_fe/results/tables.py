@@ -155,14 +155,14 @@ def format_table(summary: ResultsSummary, state: int = -1) -> str:
         lines.append("contact" + (" (articulating surfaces)" if shown != list(st.surfaces)
                                   else ""))
         head = (f"{'surface':<22}{'role':<13}{'p max MPa':>10}{'p mean MPa':>11}"
-                f"{'area mm^2':>11}{'faces':>8}")
+                f"{'area mm^2':>11}{'faces in contact':>18}")
         lines.append(head)
         lines.append("-" * len(head))
         for s in shown:
             role = "articulating" if s.articulating else "tied/other"
             lines.append(f"{s.surface:<22}{role:<13}{_g(s.pressure_max, 10)}"
                          f"{_g(s.pressure_mean, 11)}{_g(s.contact_area, 11)}"
-                         f"{s.faces_in_contact:>4d}/{s.n_faces:<3d}")
+                         f"{f'{s.faces_in_contact}/{s.n_faces}':>18}")
     if st.reactions:
         lines.append("")
         lines.append("reaction force (N)")
