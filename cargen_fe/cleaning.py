@@ -175,14 +175,16 @@ def _fill_holes(points: np.ndarray, faces: np.ndarray, name: str,
     return np.vstack(new_pts), np.vstack(new_faces), len(loops)
 
 
-def _flip_caps(points: np.ndarray, faces: np.ndarray, max_angle: float = 150.0,
+def _flip_caps(points: np.ndarray, faces: np.ndarray, ang: np.ndarray, max_angle: float = 150.0,
                rounds: int = 8) -> tuple[np.ndarray, int]:
-    """Flip the edge opposite a cap's obtuse angle when that raises the pair's min angle."""
+    """Flip the edge opposite a cap's obtuse angle when that raises the pair's min angle.
+
+    ``ang`` (m, 3) are the faces' angles; it is updated in place.
+    """
     total = 0
     f = faces.copy()
     m = len(f)
     n = len(points)
-    ang = triangle_angles(points, f)
 
     def _normal(t: np.ndarray) -> np.ndarray:
         p = points[t]
@@ -324,7 +326,8 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
     pts, f, unref = _compact(pts, f)
     if len(f) == 0:
         raise InputError(f"{name}: no valid faces remain after removing degenerate ones")
-    ang_before = triangle_angles(pts, f).min()
+    ang = triangle_angles(pts, f)
+    ang_before = ang.min()
     # non-manifold edges
     _, _, cnt = unique_edges(f, len(pts))
     nonman = int(np.count_nonzero(cnt > 2))
@@ -340,12 +343,15 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
     f, flipped = _orient(pts, f, name)
     nflip = 0
     if repair_slivers:
-        f, nflip = _flip_caps(pts, f)
+        if len(f) != len(ang) or flipped:  # pieces dropped, holes filled or faces reversed
+            ang = triangle_angles(pts, f)
+        f, nflip = _flip_caps(pts, f, ang)
     surf = Surface(pts, f, name)
     if not surf.is_closed:
         raise InputError(f"{name}: the surface is not closed after cleaning "
                          f"({len(surf.boundary_edges)} open edges)")
-    ang_after = triangle_angles(surf.points, surf.faces).min()
+    ang_after = ang.min() if repair_slivers and len(ang) == surf.n_faces else (
+        triangle_angles(surf.points, surf.faces).min())
     report = CleanReport(**rep, merged_vertices=merged, degenerate_faces=degen,
                          duplicate_faces=dup, unreferenced_vertices=unref + unref2,
                          dropped_pieces=dropped, dropped_piece_faces=dropped_faces,

@@ -68,8 +68,12 @@ def check_bone_overlap(pair: BonePair, reach: float = 10.0) -> float:
     cand = np.flatnonzero(np.isfinite(dv))
     if len(cand) == 0:
         return float(cKDTree(pe.points).query(fe.points)[0].min())
-    d, _, _ = pair.to_pelvis(fe.points[cand])
-    inside = pair.winding(pe, fe.points[cand]) > 0.5
+    from .interface import inside_mask
+
+    q = fe.points[cand]
+    d, _, _ = pair.to_pelvis(q)
+    inside = inside_mask(pe, q, distance=pair.to_pelvis,
+                         winding=lambda x: pair.winding(pe, x))
     if inside.any():
         raise InputError(
             f"{fe.name} and {pe.name} overlap: {int(inside.sum())} femur vertices lie inside "

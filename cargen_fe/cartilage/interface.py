@@ -92,28 +92,50 @@ def inside_mask(surface: Surface, q: np.ndarray, *, distance: SurfaceDistance | 
 
 
 def _clip_to_side(c: Cartilage, own: SurfaceDistance, other: SurfaceDistance, s: float,
-                  iterations: int = 14) -> tuple[np.ndarray, int]:
-    """Largest thickness per vertex with ``d_own - d_other <= -s`` at the top vertex."""
+                  iterations: int = 12, tol: float = 1e-4) -> tuple[np.ndarray, int]:
+    """Largest thickness per vertex with ``d_own - d_other <= -s`` at the top vertex.
+
+    ``g(t) = phi(base + t n) + s`` is nearly linear along the normal, so a safeguarded false
+    position (Illinois) search on the bracket [feasible, infeasible] converges in a few
+    distance queries; only vertices whose bracket is still wider than ``tol`` are queried.
+    """
     base = c.base_points
     n = c.normals
     t = c.thickness.copy()
 
-    def phi(tt: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    def g(tt: np.ndarray, idx: np.ndarray) -> np.ndarray:
         q = base[idx] + tt[:, None] * n[idx]
-        return own(q)[0] - other(q)[0]
+        return own(q)[0] - other(q)[0] + s
 
     idx = np.arange(len(t))
-    bad = idx[phi(t, idx) > -s]
+    g_top = g(t, idx)
+    bad = idx[g_top > 0]
     if len(bad) == 0:
         return t, 0
     lo = np.zeros(len(bad))
     hi = t[bad].copy()
+    g_lo = g(lo, bad)
+    g_hi = g_top[bad]
+    ok0 = g_lo <= 0  # the base itself is feasible unless the bones nearly touch
+    lo, hi, g_lo, g_hi, act = lo[ok0], hi[ok0], g_lo[ok0], g_hi[ok0], bad[ok0]
+    side = np.zeros(len(act), dtype=np.int8)
     for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        ok = phi(mid, bad) <= -s
-        lo = np.where(ok, mid, lo)
-        hi = np.where(ok, hi, mid)
-    t[bad] = np.maximum(lo, MIN_THICKNESS)
+        open_ = np.flatnonzero(hi - lo > tol)
+        if len(open_) == 0:
+            break
+        a, b, ga, gb = lo[open_], hi[open_], g_lo[open_], g_hi[open_]
+        x = b - gb * (b - a) / np.where(gb - ga > 1e-300, gb - ga, 1e-300)
+        x = np.clip(x, a + 0.01 * (b - a), b - 0.01 * (b - a))
+        gx = g(x, act[open_])
+        feas = gx <= 0
+        # Illinois: halve the stale end's value when the same end is kept twice
+        lo[open_] = np.where(feas, x, a)
+        g_lo[open_] = np.where(feas, gx, np.where(side[open_] == -1, 0.5 * ga, ga))
+        hi[open_] = np.where(feas, b, x)
+        g_hi[open_] = np.where(feas, np.where(side[open_] == 1, 0.5 * gb, gb), gx)
+        side[open_] = np.where(feas, 1, -1)
+    t[act] = np.maximum(lo, MIN_THICKNESS)
+    t[bad[~ok0]] = MIN_THICKNESS
     return t, len(bad)
 
 
