@@ -468,29 +468,26 @@ class PlotFile:
             raise KeyError(f"{self.path.name}: state {state}: no values of {name!r}")
         return st.node_data[name]
 
+    def _region_data(self, name: str, region: str, state: int, kind: str) -> np.ndarray:
+        st = self.states[state]
+        table, label = ((st.element_data, "domain") if kind == "domain"
+                        else (st.face_data, "surface"))
+        per = table.get(name)
+        if per is None:
+            self.item(name, kind)  # raises with the list of variables when undeclared
+            raise KeyError(f"{self.path.name}: state {state}: no values of {name!r}")
+        if region not in per:
+            raise KeyError(f"{self.path.name}: state {state}: {name!r} has no values on "
+                           f"{label} {region!r} (has: {', '.join(per) or 'none'})")
+        return per[region]
+
     def element_data(self, name: str, domain: str, state: int = -1) -> np.ndarray:
         """Element variable ``name`` on ``domain`` at ``state`` (see :class:`PlotState`)."""
-        st = self.states[state]
-        per = st.element_data.get(name)
-        if per is None:
-            self.item(name, "domain")
-            raise KeyError(f"{self.path.name}: state {state}: no values of {name!r}")
-        if domain not in per:
-            raise KeyError(f"{self.path.name}: state {state}: {name!r} has no values on domain "
-                           f"{domain!r} (has: {', '.join(per) or 'none'})")
-        return per[domain]
+        return self._region_data(name, domain, state, "domain")
 
     def face_data(self, name: str, surface: str, state: int = -1) -> np.ndarray:
         """Surface variable ``name`` on ``surface`` at ``state`` (see :class:`PlotState`)."""
-        st = self.states[state]
-        per = st.face_data.get(name)
-        if per is None:
-            self.item(name, "surface")
-            raise KeyError(f"{self.path.name}: state {state}: no values of {name!r}")
-        if surface not in per:
-            raise KeyError(f"{self.path.name}: state {state}: {name!r} has no values on surface "
-                           f"{surface!r} (has: {', '.join(per) or 'none'})")
-        return per[surface]
+        return self._region_data(name, surface, state, "surface")
 
     def displacement(self, state: int = -1) -> np.ndarray | None:
         """(n, 3) float32 nodal displacement at ``state``, or None when not plotted."""
