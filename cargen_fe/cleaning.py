@@ -314,6 +314,14 @@ def clean_surface(points: np.ndarray, faces: np.ndarray, name: str = "surface", 
     """
     points = np.asarray(points, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise InputError(f"{name}: vertices must be (n, 3) coordinates, got shape "
+                         f"{points.shape}")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise InputError(f"{name}: faces must be (m, 3) triangles, got shape {faces.shape}")
+    if faces.size and (faces.min() < 0 or faces.max() >= len(points)):
+        raise InputError(f"{name}: faces reference vertex {int(faces.max())} but there are "
+                         f"{len(points)} vertices")
     rep: dict = dict(name=name, points_in=len(points), faces_in=len(faces))
     if len(faces) == 0:
         raise InputError(f"{name}: the mesh has no faces")

@@ -58,3 +58,26 @@ def test_invariants(hip):
         q = np.vstack([me.top_points, me.top_surface.face_centroids])
         assert np.all(igl.fast_winding_number(other.points, other.faces, q) < 0.5)
     assert hip.femoral_measures.rim_loops == 2  # a ring around the fovea, as in the research
+
+
+def test_same_defaults_on_a_coarser_segmentation(hip, hip_dir):
+    """The shared hip decimated to a quarter of its triangles (edges about 2.1 mm on the femur
+    and 3.1 mm on the pelvis, coarser than most segmentations) gives the same cartilage with
+    the same defaults: widths are in mm, not in triangle layers."""
+    import igl
+
+    from cargen_fe.cartilage.generate import generate_hip_cartilage
+    from cargen_fe.cleaning import clean_surface
+
+    coarse = []
+    for bone in (hip.femur, hip.pelvis):
+        v, f, _, _ = igl.decimate(bone.points, bone.faces, bone.n_faces // 4)
+        s, _ = clean_surface(v, f, "decimated")
+        assert s.mean_edge_length > 1.8
+        coarse.append(s)
+    low = generate_hip_cartilage(*coarse)
+    for a, b in ((hip.femoral_measures, low.femoral_measures),
+                 (hip.acetabular_measures, low.acetabular_measures)):
+        assert abs(b.coverage_area - a.coverage_area) / a.coverage_area < 0.10, a.name
+        assert abs(b.mean_thickness - a.mean_thickness) / a.mean_thickness < 0.15, a.name
+    assert low.interface.intersecting_pairs == 0 and low.interface.inside_points == 0
