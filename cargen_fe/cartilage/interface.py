@@ -70,21 +70,26 @@ def _winding(surface: Surface, q: np.ndarray) -> np.ndarray:
 
 
 def inside_mask(surface: Surface, q: np.ndarray, *, distance: SurfaceDistance | None = None,
-                winding=None) -> np.ndarray:
+                winding=None, depth: np.ndarray | None = None,
+                max_depth: float = np.inf) -> np.ndarray:
     """(q,) bool: points inside a closed surface.
 
     A point whose nearest surface point sees it clearly on the outer side of the nearest
     face (``(q - c) . n > 0.5 |q - c|``) is outside; only the others get the exact
-    (generalised) winding number, which is the costly test.
+    (generalised) winding number, which is the costly test. When ``depth`` (q,) is given,
+    it receives each point's distance to the surface. Points farther than ``max_depth`` from
+    the surface are outside (a thin layer holds no point deeper than its thickness).
     """
     out = np.zeros(len(q), dtype=bool)
     if len(q) == 0:
         return out
     dist = distance or SurfaceDistance(surface)
     d, fi, c = dist(q)
+    if depth is not None:
+        depth[:] = d
     n = surface.face_normals[fi]
     side = np.einsum("ij,ij->i", q - c, n)
-    unsure = np.flatnonzero(~((side > 0.5 * d) & (d > 1e-12)))
+    unsure = np.flatnonzero(~((side > 0.5 * d) & (d > 1e-12)) & (d <= max_depth))
     if len(unsure):
         w = winding(q[unsure]) if winding is not None else _winding(surface, q[unsure])
         out[unsure] = w > 0.5
@@ -170,6 +175,7 @@ def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
         pairs = pairs + np.array([nbf, nba])
 
     n_inside = 0
+    depths = {}
     for me, other_closed, p, flags in ((fem, ca, pf, flag_f), (ace, cf, pa, flag_a)):
         top = me.top_points
         q = np.vstack([top, top[me.faces].mean(axis=1)])
@@ -177,12 +183,22 @@ def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
         lo, hi = other_closed.bounds
         near = np.flatnonzero(np.all((q >= lo) & (q <= hi), axis=1))
         inside = np.zeros(len(q), dtype=bool)
-        inside[near] = inside_mask(other_closed, q[near])
+        dq = np.zeros(len(near))
+        other = ace if me is fem else fem
+        inside[near] = inside_mask(other_closed, q[near], depth=dq,
+                                   max_depth=float(other.thickness.max()) * (1 + 1e-9))
         n_inside += int(inside.sum())
         v_in = np.flatnonzero(inside[:p])
         f_in = np.flatnonzero(inside[p:])
         flags.append(v_in)
         flags.append(me.faces[f_in].ravel())
+        # how deep each offending vertex (or face corner) is: a hint for the fix step
+        full = np.zeros(len(q))
+        full[near] = dq
+        dep = np.zeros(p)
+        dep[v_in] = full[v_in]
+        np.maximum.at(dep, me.faces[f_in].ravel(), np.repeat(full[p + f_in], 3))
+        depths[me.name] = dep
 
     n_bone = 0
     if pair is not None:
@@ -218,6 +234,7 @@ def interface_violations(fem: Cartilage, ace: Cartilage, clearance: float = 0.0,
         return np.unique(np.concatenate(flags)).astype(np.int64) if flags else np.zeros(0, int)
 
     return {"femoral": _u(flag_f), "acetabular": _u(flag_a), "pairs": pairs,
+            "depth_femoral": depths["femoral"], "depth_acetabular": depths["acetabular"],
             "inside": np.int64(n_inside), "bone": np.int64(n_bone),
             "clearance": np.int64(n_clear)}
 
@@ -272,7 +289,10 @@ def resolve_interface(fem: Cartilage, ace: Cartilage, pair: BonePair,
         rounds += 1
         for c, ids, step in ((fem, v["femoral"], step_f), (ace, v["acetabular"], step_a)):
             t = c.thickness.copy()
-            t[ids] = np.maximum(t[ids] - step[ids], MIN_THICKNESS)
+            # lower by the fixed step, or by half the measured depth (each layer takes half)
+            # when a point is inside the other layer
+            drop = np.maximum(step[ids], 0.5 * v[f"depth_{c.name}"][ids] + 0.001)
+            t[ids] = np.maximum(t[ids] - drop, MIN_THICKNESS)
             step[ids] *= 1.5
             if c is fem:
                 fem = fem.with_thickness(t)
