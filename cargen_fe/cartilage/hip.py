@@ -22,6 +22,7 @@ from ..geometry.distance import SurfaceDistance
 from ..geometry.normals import smooth_vertex_normals
 from ..geometry.regions import (
     boundary_vertices,
+    grow,
     largest_component,
     region_vertices,
     remove_ears,
@@ -121,7 +122,7 @@ def _attached_region(bone: Surface, other: Surface, to_other: SurfaceDistance, d
 
 def _thickness_field(bone: Surface, region: np.ndarray, extrude: np.ndarray,
                      to_other: SurfaceDistance, factor: float, order: int,
-                     rim: float, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                     rim: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Thickness over ``region``: factor x distance on ``extrude`` vertices, blended to 0 on
     the region boundary, then blunted to ``rim``."""
     verts = region_vertices(bone, region)
@@ -175,16 +176,13 @@ def femoral_cartilage(pair: BonePair, params: FemoralParams | None = None) -> Ca
     allowed = np.isfinite(kf) & (kf >= p.kappa_min) & (kf <= p.kappa_max)
     tm["femoral: curvature"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    from ..geometry.regions import grow
-
     grown = grow(femur, region, allowed)
     grown = remove_ears(femur, grown)
     info["grown_area"] = _step_area(femur, grown)
     info["head_curvature_median"] = float(np.nanmedian(kf[region]))
     normals = smooth_vertex_normals(femur)
     verts, t, is_ext = _thickness_field(femur, grown, region, pair.to_pelvis,
-                                        p.thickness_factor, p.blend_order, p.rim_thickness,
-                                        normals)
+                                        p.thickness_factor, p.blend_order, p.rim_thickness)
     tm["femoral: extrude, blend"] = time.perf_counter() - t0
     return Cartilage(name, femur, np.flatnonzero(grown), verts, normals[verts], t, is_ext, p,
                      info)
@@ -220,8 +218,7 @@ def acetabular_cartilage(pair: BonePair, params: AcetabularParams | None = None)
     t0 = time.perf_counter()
     normals = smooth_vertex_normals(pelvis)
     verts, t, is_ext = _thickness_field(pelvis, region, extrude, pair.to_femur,
-                                        p.thickness_factor, p.blend_order, p.rim_thickness,
-                                        normals)
+                                        p.thickness_factor, p.blend_order, p.rim_thickness)
     tm["acetabular: extrude, blend"] = time.perf_counter() - t0
     return Cartilage(name, pelvis, np.flatnonzero(region), verts, normals[verts], t, is_ext,
                      p, info)
