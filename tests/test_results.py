@@ -211,3 +211,11 @@ def test_write_outputs_and_vtu(febio_fixtures, tmp_path):
     assert pvd.count("<DataSet") == 11 and 'timestep="1"' in pvd
     surf = meshio.read(tmp_path / "model_comp_surfaces_0010.vtu")
     assert "contact_pressure" in surf.cell_data
+
+
+def test_secondary_of_single_pass_contact_is_explained(summary):
+    """The fixture's sliding contact is single pass: its secondary surface reports no
+    pressure, and the summary says why instead of showing a silent zero."""
+    notes = [n for n in summary.notes if "secondary surface" in n]
+    assert len(notes) == 1
+    assert "pelvis_cart_bottom" in notes[0] and "two_pass" in notes[0]

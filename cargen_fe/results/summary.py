@@ -507,6 +507,16 @@ def summarise(plot: PlotFile, *, info=None, logfiles: Mapping[str, LogData] | No
                         f"reaction force on {r.node_set} is 0: FEBio fills Rx;Ry;Rz only for "
                         f"prescribed degrees of freedom; hold these nodes with a prescribed "
                         f"displacement of 0 to measure it")
+        if info is not None:
+            by_name = {s.surface: s for s in fin.surfaces}
+            for c in info.contacts:
+                prim, sec = by_name.get(c.primary), by_name.get(c.secondary)
+                if (c.articulating and prim is not None and sec is not None
+                        and (prim.pressure_max or 0) > 0 and not (sec.pressure_max or 0)):
+                    notes.append(
+                        f"{c.secondary} shows no contact pressure: it is the secondary surface "
+                        f"of the single-pass contact {c.name}, and FEBio reports pressure on the "
+                        f"primary ({c.primary}) only; set sliding.two_pass = true for both")
         if artic and not any(s.articulating for s in fin.surfaces):
             notes.append(f"no contact data on the articulating surfaces "
                          f"({', '.join(sorted(artic))}) in the plot file")
