@@ -17,7 +17,12 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import InputError
-from .geometry.topology import half_edges, unique_edges, unique_rows_sorted
+from .geometry.topology import (
+    boundary_half_edges,
+    half_edges,
+    unique_edges,
+    unique_rows_sorted,
+)
 from .surface import Surface
 
 __all__ = ["CleanReport", "clean_surface", "triangle_angles"]
@@ -69,16 +74,15 @@ def triangle_angles(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     angles : (m, 3) float
         Angle at each corner of each face.
     """
-    p = points[faces]
-    out = np.empty((len(faces), 3))
+    p = np.asarray(points, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
+    out = np.empty((len(p), 3))
     for k in range(3):
         a = p[:, k]
         u = p[:, (k + 1) % 3] - a
         v = p[:, (k + 2) % 3] - a
-        nu = np.linalg.norm(u, axis=1)
-        nv = np.linalg.norm(v, axis=1)
-        cos = np.einsum("ij,ij->i", u, v) / np.maximum(nu * nv, 1e-300)
-        out[:, k] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        # atan2 of |u x v| and u . v: accurate near 0 and 180 degrees, 0 for a zero edge
+        out[:, k] = np.degrees(np.arctan2(np.linalg.norm(np.cross(u, v), axis=1),
+                                          np.einsum("ij,ij->i", u, v)))
     return out
 
 
@@ -118,9 +122,7 @@ def _compact(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 def _boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     """Ordered vertex loops of the boundary (directed so the fill keeps orientation)."""
-    he = half_edges(faces)
-    _, inv, cnt = unique_edges(faces, int(faces.max()) + 1)
-    bnd = he[cnt[inv] == 1]
+    bnd = boundary_half_edges(faces, int(faces.max()) + 1)
     if len(bnd) == 0:
         return []
     nxt: dict[int, list[int]] = {}

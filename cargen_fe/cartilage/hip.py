@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 from ..errors import CartilageError
 from ..geometry.blend import blend
 from ..geometry.curvature import curvature_measure, principal_curvatures
-from ..geometry.distance import SurfaceDistance
+from ..geometry.distance import SurfaceDistance, WindingNumbers
 from ..geometry.normals import smooth_vertex_normals
 from ..geometry.regions import (
     boundary_vertices,
@@ -56,17 +56,11 @@ class BonePair:
 
     def winding(self, bone: Surface, query: np.ndarray) -> np.ndarray:
         """(q,) float winding numbers of points with respect to ``bone`` (cached tree)."""
-        import igl
-
         key = "femur" if bone is self.femur else "pelvis"
         cache = self.__dict__.setdefault("_wn", {})
         if key not in cache:
-            bvh = igl.FastWindingNumberBVH()
-            bvh.init(np.ascontiguousarray(bone.points), np.ascontiguousarray(bone.faces), 2)
-            cache[key] = bvh
-        if len(query) == 0:
-            return np.zeros(0)
-        return np.asarray(cache[key].winding_number(np.ascontiguousarray(query, dtype=float)))
+            cache[key] = WindingNumbers(bone)
+        return cache[key](query)
 
 
 def _step_area(bone: Surface, mask: np.ndarray) -> float:

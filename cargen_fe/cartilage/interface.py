@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CartilageError
-from ..geometry.distance import SurfaceDistance
+from ..geometry.distance import SurfaceDistance, WindingNumbers
 from ..geometry.intersect import intersecting_pairs
 from ..surface import Surface
 from .hip import BonePair
@@ -59,15 +59,6 @@ class InterfaceReport:
         return dict(self.__dict__)
 
 
-def _winding(surface: Surface, q: np.ndarray) -> np.ndarray:
-    import igl
-
-    if len(q) == 0:
-        return np.zeros(0)
-    bvh = igl.FastWindingNumberBVH()
-    bvh.init(np.ascontiguousarray(surface.points), np.ascontiguousarray(surface.faces), 2)
-    return np.asarray(bvh.winding_number(np.ascontiguousarray(q, dtype=np.float64)))
-
 
 def inside_mask(surface: Surface, q: np.ndarray, *, distance: SurfaceDistance | None = None,
                 winding=None, depth: np.ndarray | None = None,
@@ -91,7 +82,7 @@ def inside_mask(surface: Surface, q: np.ndarray, *, distance: SurfaceDistance | 
     side = np.einsum("ij,ij->i", q - c, n)
     unsure = np.flatnonzero(~((side > 0.5 * d) & (d > 1e-12)) & (d <= max_depth))
     if len(unsure):
-        w = winding(q[unsure]) if winding is not None else _winding(surface, q[unsure])
+        w = (winding or WindingNumbers(surface))(q[unsure])
         out[unsure] = w > 0.5
     return out
 

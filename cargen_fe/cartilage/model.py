@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..geometry.topology import boundary_half_edges
 from ..surface import Surface
 
 __all__ = ["Cartilage"]
@@ -79,12 +80,7 @@ class Cartilage:
     @cached_property
     def rim_edges(self) -> np.ndarray:
         """(r, 2) int: directed boundary edges of the patch (local ids, face orientation)."""
-        f = self.faces
-        he = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-        n = np.int64(len(self.vertices))
-        fwd = he[:, 0] * n + he[:, 1]
-        rev = he[:, 1] * n + he[:, 0]
-        return he[~np.isin(fwd, rev) & ~np.isin(rev, fwd)]
+        return boundary_half_edges(self.faces, len(self.vertices))
 
     @cached_property
     def rim_vertices(self) -> np.ndarray:

@@ -187,6 +187,12 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _first_appearance(flat: np.ndarray) -> np.ndarray:
+    """Unique values in the order they first appear (FEBio's node order for region data)."""
+    uniq, first = np.unique(flat, return_index=True)
+    return _frozen(uniq[np.argsort(first, kind="stable")])
+
+
 @dataclass(frozen=True, eq=False)
 class DictItem:
     """One plot variable declared in the dictionary.
@@ -267,9 +273,7 @@ class PlotDomain:
     def domain_nodes(self) -> np.ndarray:
         """(q,) int64: the domain's nodes in the order FEBio stores node-format domain data
         (first appearance in the connectivity)."""
-        flat = self.connectivity.ravel()
-        uniq, first = np.unique(flat, return_index=True)
-        return _frozen(uniq[np.argsort(first, kind="stable")])
+        return _first_appearance(self.connectivity.ravel())
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,9 +309,7 @@ class PlotSurface:
     def surface_nodes(self) -> np.ndarray:
         """(q,) int64: the surface's nodes, first-appearance order (node-format face data)."""
         flat = self.faces.ravel()
-        flat = flat[flat >= 0]
-        uniq, first = np.unique(flat, return_index=True)
-        return _frozen(uniq[np.argsort(first, kind="stable")])
+        return _first_appearance(flat[flat >= 0])
 
     @cached_property
     def triangles(self) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..surface import Surface
 
-__all__ = ["SurfaceDistance"]
+__all__ = ["SurfaceDistance", "WindingNumbers"]
 
 
 class SurfaceDistance:
@@ -56,3 +56,24 @@ class SurfaceDistance:
             return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
         sq, idx, c = self._tree.squared_distance(self._v, self._f, q)
         return np.sqrt(np.maximum(sq, 0.0)), np.asarray(idx, dtype=np.int64), c
+
+
+class WindingNumbers:
+    """Generalised winding numbers with respect to one surface, the tree built once.
+
+    A point is inside a closed, outward surface where the winding number exceeds 0.5.
+    """
+
+    def __init__(self, surface: Surface) -> None:
+        import igl
+
+        self._bvh = igl.FastWindingNumberBVH()
+        self._bvh.init(np.ascontiguousarray(surface.points),
+                       np.ascontiguousarray(surface.faces), 2)
+
+    def __call__(self, query: np.ndarray) -> np.ndarray:
+        """(q,) float winding numbers of ``query`` (q, 3)."""
+        if len(query) == 0:
+            return np.zeros(0)
+        q = np.ascontiguousarray(query, dtype=np.float64)
+        return np.asarray(self._bvh.winding_number(q))

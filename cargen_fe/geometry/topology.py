@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["half_edges", "edge_keys", "unique_edges", "unique_rows_sorted"]
+__all__ = ["half_edges", "edge_keys", "unique_edges", "unique_rows_sorted",
+           "boundary_half_edges"]
 
 
 def half_edges(faces: np.ndarray) -> np.ndarray:
@@ -47,3 +48,10 @@ def unique_rows_sorted(rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray
     keys = (r[:, 0] * nn + r[:, 1]) * nn + r[:, 2]
     _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
     return first, inv.ravel()
+
+
+def boundary_half_edges(faces: np.ndarray, n: int) -> np.ndarray:
+    """(b, 2) int: half-edges of edges used by one face only, directed as in their face
+    (the face on the left), in half-edge order (see :func:`half_edges`)."""
+    _, inv, cnt = unique_edges(faces, n)
+    return half_edges(faces)[cnt[inv] == 1]

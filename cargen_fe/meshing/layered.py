@@ -54,6 +54,7 @@ import logging
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.topology import boundary_half_edges
 from ..part import Part
 from ..surface import check_faces, check_points
 
@@ -105,22 +106,13 @@ def layer_fractions(n_layers: int, grading: float = 1.0) -> np.ndarray:
     return s
 
 
-def _rim_edges(faces: np.ndarray, n_points: int) -> np.ndarray:
-    """(r, 2) int: boundary edges directed as in their face (interior on the left)."""
-    he = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    key = np.sort(he, axis=1)
-    k1 = key[:, 0] * np.int64(n_points) + key[:, 1]
-    _, inv, cnt = np.unique(k1, return_inverse=True, return_counts=True)
-    return he[cnt[inv] == 1]
-
-
 def rim_quads(faces: np.ndarray, n_points: int, n_layers: int) -> np.ndarray:
     """(r * n_layers, 4) int: the rim's side quads, normals outward, for the node numbering
     ``k * n_points + i`` of :func:`layered_cartilage` (before unused points are dropped).
 
     Quad ``(a_k, b_k, b_k+1, a_k+1)`` for every boundary edge ``a -> b`` (as in its face).
     """
-    rim = _rim_edges(np.asarray(faces, dtype=np.int64), n_points)
+    rim = boundary_half_edges(np.asarray(faces, dtype=np.int64), n_points)
     a, b = rim[:, 0], rim[:, 1]
     out = [np.stack([a + k * n_points, b + k * n_points, b + (k + 1) * n_points,
                      a + (k + 1) * n_points], axis=1) for k in range(n_layers)]
@@ -195,7 +187,7 @@ def layered_cartilage(base_points: np.ndarray, top_points: np.ndarray, faces: np
         pts[k * p:(k + 1) * p] = base + s[k] * d
     pts[n_layers * p:] = top
     wedges = np.concatenate([np.hstack([f + k * p, f + (k + 1) * p]) for k in range(n_layers)])
-    rim = _rim_edges(f, p)
+    rim = boundary_half_edges(f, p)
     quads = rim_quads(f, p, n_layers)
     a, b = rim[:, 0], rim[:, 1]
     rim_tris = []

@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..cleaning import triangle_angles
 from ..errors import MeshingError
 from ..geometry.intersect import intersecting_pairs
 from ..surface import Surface
@@ -52,17 +53,9 @@ log = logging.getLogger(__name__)
 
 def triangle_min_angles(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float: smallest interior angle of each triangle in degrees (0 if degenerate)."""
-    p = np.asarray(points, dtype=np.float64)
-    f = np.asarray(faces, dtype=np.int64)
-    a, b, c = p[f[:, 0]], p[f[:, 1]], p[f[:, 2]]
-    out = np.full(len(f), 180.0)
-    for x, y, z in ((a, b, c), (b, c, a), (c, a, b)):
-        u = y - x
-        v = z - x
-        cr = np.linalg.norm(np.cross(u, v), axis=1)
-        dt = np.einsum("ij,ij->i", u, v)
-        out = np.minimum(out, np.degrees(np.arctan2(cr, dt)))
-    return out
+    if len(faces) == 0:
+        return np.zeros(0)
+    return triangle_angles(points, faces).min(axis=1)
 
 
 @dataclass(frozen=True)
