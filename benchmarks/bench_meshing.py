@@ -53,7 +53,7 @@ def main() -> int:
     for bone, c, kind in ((hip.femur, hip.femoral, "femur"), (hip.pelvis, hip.acetabular,
                                                               "pelvis")):
         t = time.perf_counter()
-        res = mesh_bone_detailed(bone, c.bone_faces, PART_NAMES[kind], kind=kind,
+        res = mesh_bone_detailed(bone, c.footprint, PART_NAMES[kind], kind=kind,
                                  load_direction=load_dir)
         dt = time.perf_counter() - t
         total += dt

@@ -17,13 +17,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import InputError
-from .geometry.topology import (
-    boundary_half_edges,
-    half_edges,
-    unique_edges,
-    unique_rows_sorted,
-)
 from .surface import Surface
+from .topology import boundary_half_edges, half_edges, unique_edges, unique_triangles
 
 __all__ = ["CleanReport", "clean_surface", "triangle_angles"]
 
@@ -110,7 +105,7 @@ def _drop_bad_faces(faces: np.ndarray) -> tuple[np.ndarray, int, int]:
     ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
     n_degen = int(np.count_nonzero(~ok))
     f = f[ok]
-    first, _ = unique_rows_sorted(f, int(f.max()) + 1 if len(f) else 1)
+    first, _ = unique_triangles(f, int(f.max()) + 1 if len(f) else 1)
     n_dup = len(f) - len(first)
     return f[np.sort(first)], n_degen, n_dup
 

@@ -9,11 +9,9 @@ from types import MappingProxyType
 import numpy as np
 
 from .surface import check_faces, check_points
+from .topology import CELL_NODES, SUPPORTED_CELL_TYPES
 
-__all__ = ["Part", "CELL_NODES"]
-
-#: Nodes per cell for the supported cell types (FEBio names).
-CELL_NODES = {"tet4": 4, "penta6": 6, "hex8": 8}
+__all__ = ["Part"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +47,7 @@ class Part:
     node_sets: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.cell_type not in CELL_NODES:
+        if self.cell_type not in SUPPORTED_CELL_TYPES:
             raise ValueError(f"part {self.name}: unknown cell type {self.cell_type!r}")
         pts = check_points(self.points, f"part {self.name}: points")
         cells = check_faces(self.cells, len(pts), f"part {self.name}: cells",

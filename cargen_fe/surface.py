@@ -8,6 +8,8 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from .topology import half_edges, unique_edges
+
 __all__ = ["Surface", "check_points", "check_faces"]
 
 
@@ -141,13 +143,10 @@ class Surface:
     @cached_property
     def edges_directed(self) -> np.ndarray:
         """(3m, 2) int: half-edges; row ``k*m + i`` is edge ``k`` of face ``i``."""
-        f = self.faces
-        return np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+        return half_edges(self.faces)
 
     @cached_property
     def _edge_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        from .geometry.topology import unique_edges
-
         return unique_edges(self.faces, self.n_points)
 
     @property

@@ -90,8 +90,8 @@ def write_xplt(path: str | Path, nodes: np.ndarray, domains: Sequence[tuple],
                extra_state: bytes = b"") -> Path:
     """Write a plot file.
 
-    ``domains``: ``(name, elem_type, part_id, element_ids (k,), connectivity (k, c))``,
-    connectivity 0-based. ``surfaces``: ``(name, faces (m, p))``.
+    ``domains``: ``(name, cell_type, part_id, element_ids (k,), cells (k, c))``,
+    cells 0-based. ``surfaces``: ``(name, faces (m, p))``.
     """
     path = Path(path)
     nodes = np.asarray(nodes, dtype=np.float64)

@@ -18,9 +18,10 @@ from cargen_fe.meshing.bone import (
     mesh_bone_detailed,
     pelvis_load_nodes,
 )
-from cargen_fe.meshing.optimize import boundary_faces, face_keys, improve_tets, tet_q
+from cargen_fe.meshing.optimize import improve_tets, tet_q
 from cargen_fe.meshing.quality import quality_report
 from cargen_fe.surface import Surface
+from cargen_fe.topology import boundary_faces, triangle_keys
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +57,8 @@ def test_footprint_is_the_bone_faces_bit_for_bit(femur, femur_mesh):
     assert femur_mesh.footprint_distance == 0.0
     # they are boundary faces of the tets, with normals out of the bone
     n = part.n_points
-    assert np.isin(face_keys(tri, n), face_keys(boundary_faces(part.cells, n), n)).all()
+    bf, _ = boundary_faces(part.cells, "tet4", n)
+    assert np.isin(triangle_keys(tri, n), triangle_keys(bf, n)).all()
     nrm = np.cross(part.points[tri[:, 1]] - part.points[tri[:, 0]],
                    part.points[tri[:, 2]] - part.points[tri[:, 0]])
     assert np.all(np.einsum("ij,ij->i", nrm, part.points[tri].mean(axis=1)) > 0)

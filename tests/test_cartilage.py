@@ -53,7 +53,7 @@ def test_bone_never_moves():
         assert d.max() <= 1e-9
         # the base faces are bone faces
         assert np.array_equal(np.sort(c.vertices[c.faces], axis=1),
-                              np.sort(bone.faces[c.bone_faces], axis=1))
+                              np.sort(bone.faces[c.footprint], axis=1))
 
 
 def test_surfaces_are_closed_manifold_outward_and_free_of_self_intersections():

@@ -284,20 +284,6 @@ def test_presolve_finds_penetration():
     assert check_penetration(gap[1], gap[2]) == []
 
 
-def test_presolve_uses_quality_volumes_when_available(monkeypatch):
-    calls = []
-    mod = types.ModuleType("cargen_fe.meshing.quality")
-
-    def cell_metrics(points, cells, cell_type):
-        calls.append(cell_type)
-        return {"volume": -np.ones(len(cells))}
-
-    mod.cell_metrics = cell_metrics
-    monkeypatch.setitem(sys.modules, "cargen_fe.meshing.quality", mod)
-    assert check_inverted(blocks_parts()[0])  # the (fake) quality volumes say inverted
-    assert calls == ["tet4"]
-
-
 # ---------------------------------------------------------------------------- CLI
 def _fake_store(monkeypatch, parts):
     mod = types.ModuleType("cargen_fe.meshing.store")

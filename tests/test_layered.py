@@ -7,8 +7,8 @@ import pytest
 
 from cargen_fe.errors import InputError
 from cargen_fe.meshing.layered import layer_fractions, layered_cartilage, rim_quads, split_wedges
-from cargen_fe.meshing.optimize import boundary_faces, face_keys
 from cargen_fe.meshing.quality import quality_report
+from cargen_fe.topology import boundary_faces, triangle_keys
 
 R = 24.0
 
@@ -111,11 +111,11 @@ def test_cap_is_conforming_and_closed(cap, cell_type):
     part = layered_cartilage(base, top, faces, 3, cell_type)
     n = part.n_points
     if cell_type == "tet4":
-        bf = boundary_faces(part.cells, n)
+        bf, _ = boundary_faces(part.cells, "tet4", n)
         # every interior face is shared by exactly two tets: boundary = base + top + rim
         expect = np.concatenate([part.surfaces[k] for k in ("base", "top", "rim")])
         assert len(bf) == len(expect)
-        assert np.array_equal(np.sort(face_keys(bf, n)), np.sort(face_keys(expect, n)))
+        assert np.array_equal(np.sort(triangle_keys(bf, n)), np.sort(triangle_keys(expect, n)))
         # and with the same (outward) orientation
         ref = {tuple(np.roll(r, -int(np.argmin(r)))) for r in bf.tolist()}
         got = {tuple(np.roll(r, -int(np.argmin(r)))) for r in expect.tolist()}
@@ -153,7 +153,7 @@ def test_split_wedges_is_conforming_for_any_numbering():
     from cargen_fe.meshing.quality import cell_metrics
 
     assert np.all(cell_metrics(pts, tets, "tet4")["volume"] > 0)
-    bf = boundary_faces(tets, len(pts))
+    bf, _ = boundary_faces(tets, "tet4", len(pts))
     assert len(bf) == 2 * len(f)  # only base and top: every side face matched
 
 

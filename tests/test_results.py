@@ -16,7 +16,7 @@ from cargen_fe.results.locate import load_results
 from cargen_fe.results.outputs import summarise_results, write_outputs
 from cargen_fe.results.summary import is_cartilage, summarise, von_mises
 from cargen_fe.results.tables import format_table, write_summary_csv, write_summary_json
-from cargen_fe.results.topology import boundary_faces, face_neighbours
+from cargen_fe.topology import boundary_faces, face_neighbours
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +124,7 @@ def test_spurious_peak_is_flagged(tmp_path):
 def test_topology_of_a_box():
     pts, tets = block_tets(3, 2, 2)
     pairs = face_neighbours(tets)
-    faces, owner = boundary_faces(tets)
+    faces, owner = boundary_faces(tets, "tet4")
     assert 2 * len(pairs) + len(faces) == 4 * len(tets)
     assert np.all(pairs[:, 0] < pairs[:, 1])
     a, b, c = (pts[faces[:, i]] for i in range(3))

@@ -150,7 +150,7 @@ def test_run_normal_with_progress(model, tmp_path, monkeypatch, febio_fixtures):
     exe = make_fake_febio(tmp_path / "bin")
     fake_env(monkeypatch, febio_fixtures, "normal")
     seen = []
-    res = run_febio(model, febio=str(exe), on_progress=lambda t, f: seen.append((t, f)))
+    res = run_febio(model, febio=str(exe), progress=lambda t, f: seen.append((t, f)))
     assert res.status == NORMAL and res.ok and res.returncode == 0
     assert res.check() is res
     assert res.log_path == model.with_suffix(".log")

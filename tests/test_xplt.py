@@ -48,11 +48,11 @@ def test_mesh(plain):
     assert np.array_equal(m.node_ids, np.arange(1, 193))
     assert m.domain_names == DOMAINS
     for k, d in enumerate(m.domains):
-        assert d.elem_type == "tet4" and d.n_elements == 108
-        assert d.connectivity.shape == (108, 4) and d.connectivity.dtype == np.int64
+        assert d.cell_type == "tet4" and d.n_elements == 108
+        assert d.cells.shape == (108, 4) and d.cells.dtype == np.int64
         assert np.array_equal(d.element_ids, np.arange(1, 109) + 108 * k)
         # every tet is positively oriented in the reference configuration
-        v = m.nodes[d.connectivity]
+        v = m.nodes[d.cells]
         vol = np.einsum("ij,ij->i", np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]),
                         v[:, 3] - v[:, 0]) / 6
         assert np.all(vol > 0)
@@ -103,7 +103,7 @@ def test_compressed_equals_uncompressed(plain, compressed):
     assert np.array_equal(compressed.times, plain.times)
     assert np.array_equal(compressed.mesh.nodes, plain.mesh.nodes)
     for a, b in zip(plain.mesh.domains, compressed.mesh.domains, strict=True):
-        assert a.name == b.name and np.array_equal(a.connectivity, b.connectivity)
+        assert a.name == b.name and np.array_equal(a.cells, b.cells)
     for sa, sb in zip(plain.states, compressed.states, strict=True):
         np.testing.assert_allclose(sb.node_data["displacement"], sa.node_data["displacement"],
                                    rtol=1e-5, atol=1e-9)
@@ -258,7 +258,7 @@ def test_synthetic_roundtrip(tmp_path, compression):
     assert p.compression == compression and p.n_states == 3
     assert np.allclose(p.mesh.nodes, pts)
     hexa = p.mesh.domain("hexa")
-    assert hexa.elem_type == "hex8" and hexa.connectivity.shape == (1, 8)
+    assert hexa.cell_type == "hex8" and hexa.cells.shape == (1, 8)
     np.testing.assert_allclose(p.element_data("stress", "cart_tets", 1), s * 0.5, rtol=1e-6)
     q = p.mesh.surface("quad_face")
     assert q.faces.shape == (1, 4) and q.triangles.shape == (2, 3)

@@ -59,7 +59,7 @@ def cartilage_measures(c: Cartilage) -> CartilageMeasures:
         mean_thickness_vertex=float(c.thickness.mean()),
         max_thickness=float(c.thickness.max()),
         volume=float(c.closed_surface.volume),
-        n_faces=int(len(c.bone_faces)),
+        n_faces=int(len(c.footprint)),
         n_vertices=int(len(c.vertices)),
         rim_loops=_loops(c),
     )

@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry.topology import boundary_half_edges
 from ..surface import Surface
+from ..topology import boundary_half_edges
 
 __all__ = ["Cartilage"]
 
@@ -26,7 +26,7 @@ class Cartilage:
         ``"femoral"`` or ``"acetabular"``.
     bone : Surface
         The cleaned primary bone (the cartilage's base lies exactly on it).
-    bone_faces : (f,) int
+    footprint : (f,) int
         Footprint: indices into ``bone.faces`` covered by the cartilage.
     vertices : (p,) int
         Sorted bone vertex ids of the footprint.
@@ -42,7 +42,7 @@ class Cartilage:
 
     name: str
     bone: Surface
-    bone_faces: np.ndarray
+    footprint: np.ndarray
     vertices: np.ndarray
     normals: np.ndarray
     thickness: np.ndarray
@@ -51,7 +51,7 @@ class Cartilage:
     info: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for k in ("bone_faces", "vertices", "normals", "thickness", "extruded"):
+        for k in ("footprint", "vertices", "normals", "thickness", "extruded"):
             a = np.array(getattr(self, k))
             a.flags.writeable = False
             object.__setattr__(self, k, a)
@@ -64,7 +64,7 @@ class Cartilage:
     @cached_property
     def faces(self) -> np.ndarray:
         """(f, 3) int: footprint triangles in local vertex ids (bone orientation)."""
-        f = self.bone.faces[self.bone_faces]
+        f = self.bone.faces[self.footprint]
         return np.searchsorted(self.vertices, f)
 
     @cached_property
@@ -115,10 +115,10 @@ class Cartilage:
     def with_thickness(self, thickness: np.ndarray, **info: Any) -> Cartilage:
         """A copy with new thickness (the bone and footprint unchanged)."""
         new_info = {**self.info, **info}
-        return Cartilage(self.name, self.bone, self.bone_faces, self.vertices, self.normals,
+        return Cartilage(self.name, self.bone, self.footprint, self.vertices, self.normals,
                          np.asarray(thickness, dtype=np.float64), self.extruded, self.params,
                          new_info)
 
     def __repr__(self) -> str:
-        return (f"Cartilage({self.name!r}, faces={len(self.bone_faces)}, "
+        return (f"Cartilage({self.name!r}, faces={len(self.footprint)}, "
                 f"vertices={len(self.vertices)}, max_thickness={self.thickness.max():.3f} mm)")

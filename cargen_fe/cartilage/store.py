@@ -90,7 +90,7 @@ def write_cartilage_dir(outdir: str | os.PathLike[str], hip: HipCartilage,
             write_surface(stage / f"{c.name}_cartilage.ply", c.closed_surface)
             write_surface(stage / f"{c.name}_base.ply", c.base_surface)
             write_surface(stage / f"{c.name}_top.ply", c.top_surface)
-            for k in ("bone_faces", "vertices", "normals", "thickness", "extruded"):
+            for k in ("footprint", "vertices", "normals", "thickness", "extruded"):
                 arrays[f"{c.name}_{k}"] = getattr(c, k)
         np.savez_compressed(stage / "cartilage.npz", **arrays)  # type: ignore[arg-type]
         (stage / "params.toml").write_text(params_to_toml(hip.params), encoding="utf-8")
@@ -130,7 +130,9 @@ def read_cartilage_dir(path: str | os.PathLike[str]) -> CartilageDir:
     pelvis = Surface(a["pelvis_points"], a["pelvis_faces"], "pelvis")
     carts = {}
     for name, bone in (("femoral", femur), ("acetabular", pelvis)):
-        carts[name] = Cartilage(name, bone, a[f"{name}_bone_faces"], a[f"{name}_vertices"],
+        # cargen_fe 0.1 called the footprint "bone_faces"
+        footprint = a[f"{name}_footprint"] if f"{name}_footprint" in a else a[f"{name}_bone_faces"]
+        carts[name] = Cartilage(name, bone, footprint, a[f"{name}_vertices"],
                                 a[f"{name}_normals"], a[f"{name}_thickness"],
                                 a[f"{name}_extruded"])
     return CartilageDir(femur, pelvis, carts["femoral"], carts["acetabular"], measures)

@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     progress = None if (args.quiet or args.json) else _Progress()
     try:
         result = run_febio(args.model, febio=args.febio, timeout=args.timeout,
-                           workdir=args.outdir, on_progress=progress)
+                           workdir=args.outdir, progress=progress)
     except FebioNotFoundError as exc:
         if not args.json:
             raise

@@ -8,19 +8,19 @@
 - a prescribed displacement large against the cartilage stack under it.
 
 :func:`presolve_checks` returns a list of :class:`~cargen_fe.febio.validate.Problem` (errors
-and warnings, ``line`` None) and logs the warnings. The mesh helpers here (boundary faces,
-face matching, corner Jacobians, FEBio's auto penalty) are shared with the writer.
+and warnings, ``line`` None) and logs the warnings. The mesh helpers here (corner Jacobians,
+FEBio's auto penalty) are shared with the writer.
 """
 
 from __future__ import annotations
 
-import importlib
 import logging
 from collections.abc import Sequence
 
 import numpy as np
 
 from ..part import Part
+from ..topology import boundary_faces, cell_corners, match_triangles
 from .validate import Problem
 
 __all__ = [
@@ -30,30 +30,10 @@ __all__ = [
     "check_penetration",
     "check_displacement",
     "corner_jacobians",
-    "boundary_faces",
-    "match_faces",
     "facet_auto_penalty",
 ]
 
 log = logging.getLogger(__name__)
-
-# Triangular faces of each cell type, ordered so the normal points out of a positive cell.
-_TRI_FACES = {
-    "tet4": np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]]),
-    "penta6": np.array([[0, 2, 1], [3, 4, 5]]),
-    "hex8": np.zeros((0, 3), dtype=np.int64),
-}
-# Quadrilateral faces (outward), split into two triangles when a closed surface is needed.
-_QUAD_FACES = {
-    "tet4": np.zeros((0, 4), dtype=np.int64),
-    "penta6": np.array([[0, 1, 4, 3], [1, 2, 5, 4], [2, 0, 3, 5]]),
-    "hex8": np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6],
-                      [3, 0, 4, 7]]),
-}
-# Corner Jacobian triples (corner, r-neighbour, s-neighbour, t-neighbour) of hex8.
-_HEX_CORNERS = np.array([[0, 1, 3, 4], [1, 2, 0, 5], [2, 3, 1, 6], [3, 0, 2, 7],
-                         [4, 7, 5, 0], [5, 4, 6, 1], [6, 5, 7, 2], [7, 6, 4, 3]])
-
 
 # ---------------------------------------------------------------------------- mesh helpers
 def corner_jacobians(points: np.ndarray, cells: np.ndarray, cell_type: str) -> np.ndarray:
@@ -96,28 +76,10 @@ def corner_jacobians(points: np.ndarray, cells: np.ndarray, cell_type: str) -> n
     if cell_type == "hex8":
         x = p[c]
         out = np.empty((len(c), 8))
-        for j, (o, r, s, t) in enumerate(_HEX_CORNERS):
+        for j, (o, r, s, t) in enumerate(cell_corners("hex8")):
             out[:, j] = det(x[:, r] - x[:, o], x[:, s] - x[:, o], x[:, t] - x[:, o])
         return out
     raise ValueError(f"unknown cell type {cell_type!r}")
-
-
-def _cell_volumes(part: Part) -> np.ndarray:
-    """Signed cell volumes: ``cargen_fe.meshing.quality.cell_metrics`` when it exists."""
-    try:
-        quality = importlib.import_module("cargen_fe.meshing.quality")
-    except ImportError:
-        quality = None
-    cell_metrics = getattr(quality, "cell_metrics", None)
-    if cell_metrics is not None:
-        try:
-            vol = np.asarray(cell_metrics(part.points, part.cells, part.cell_type)["volume"],
-                             dtype=np.float64)
-            if vol.shape == (part.n_cells,):
-                return vol
-        except Exception as exc:  # a broken helper must not hide our own check
-            log.debug("cell_metrics failed on %s: %s; using the local volume", part.name, exc)
-    return _local_volumes(part)
 
 
 def _local_volumes(part: Part) -> np.ndarray:
@@ -135,96 +97,6 @@ def _local_volumes(part: Part) -> np.ndarray:
     return vol
 
 
-def _keys(tris: np.ndarray, n_points: int) -> np.ndarray:
-    """One int64 (or row-structured) key per unordered triangle."""
-    s = np.sort(np.asarray(tris, dtype=np.int64), axis=1)
-    if n_points < (1 << 21):
-        return (s[:, 0] << 42) | (s[:, 1] << 21) | s[:, 2]
-    return np.ascontiguousarray(s).view([("a", np.int64), ("b", np.int64), ("c", np.int64)]).ravel()
-
-
-def boundary_faces(cells: np.ndarray, cell_type: str, n_points: int | None = None,
-                   split_quads: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Outward boundary triangles of a volume mesh (faces used by one cell only).
-
-    Parameters
-    ----------
-    cells : (k, c) int
-    cell_type : str
-    n_points : int, optional
-        Number of points (for the key encoding); default ``cells.max() + 1``.
-    split_quads : bool
-        Also return boundary quadrilaterals split into two triangles (a closed surface for
-        winding numbers). Otherwise only triangular faces are returned.
-
-    Returns
-    -------
-    faces : (b, 3) int
-        Outward triangles.
-    owner : (b,) int
-        The cell each face belongs to (for split quads, the same cell twice).
-    """
-    cells = np.asarray(cells, dtype=np.int64)
-    n = int(n_points if n_points is not None else (cells.max() + 1 if cells.size else 0))
-    k = len(cells)
-    out_f, out_c = [], []
-    tri = _TRI_FACES[cell_type]
-    if len(tri):
-        f = cells[:, tri].reshape(-1, 3)
-        owner = np.repeat(np.arange(k), len(tri))
-        key = _keys(f, n)
-        _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
-        once = cnt[inv.ravel()] == 1
-        out_f.append(f[once])
-        out_c.append(owner[once])
-    quad = _QUAD_FACES[cell_type]
-    if split_quads and len(quad):
-        q = cells[:, quad].reshape(-1, 4)
-        owner = np.repeat(np.arange(k), len(quad))
-        s = np.sort(q, axis=1)
-        _, inv, cnt = np.unique(s, axis=0, return_inverse=True, return_counts=True)
-        once = cnt[inv.ravel()] == 1
-        q, owner = q[once], owner[once]
-        out_f.append(np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]))
-        out_c.append(np.concatenate([owner, owner]))
-    if not out_f:
-        return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return np.concatenate(out_f), np.concatenate(out_c)
-
-
-def match_faces(query: np.ndarray, ref: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
-    """Find each query triangle among ``ref`` triangles.
-
-    Returns
-    -------
-    index : (m,) int
-        Row of ``ref`` with the same three vertices, or -1.
-    same : (m,) bool
-        True where the query has the same orientation (cyclic order) as the matched face.
-    """
-    query = np.asarray(query, dtype=np.int64).reshape(-1, 3)
-    ref = np.asarray(ref, dtype=np.int64).reshape(-1, 3)
-    idx = np.full(len(query), -1, dtype=np.int64)
-    same = np.zeros(len(query), dtype=bool)
-    if not len(query) or not len(ref):
-        return idx, same
-    kr = _keys(ref, n_points)
-    kq = _keys(query, n_points)
-    order = np.argsort(kr, kind="stable")
-    pos = np.searchsorted(kr[order], kq)
-    pos = np.clip(pos, 0, len(kr) - 1)
-    hit = kr[order][pos] == kq
-    idx[hit] = order[pos[hit]]
-    same[hit] = _canonical(query[hit]) == _canonical(ref[idx[hit]])
-    return idx, same
-
-
-def _canonical(tris: np.ndarray) -> np.ndarray:
-    """The vertex after the smallest one, in cyclic order (equal iff same orientation)."""
-    j = np.argmin(tris, axis=1)
-    return tris[np.arange(len(tris)), (j + 1) % 3]
-
-
 def facet_auto_penalty(part: Part, tris: np.ndarray, E: float, v: float) -> np.ndarray:
     """FEBio's auto penalty of each facet: M A / V (N/mm^3).
 
@@ -234,7 +106,7 @@ def facet_auto_penalty(part: Part, tris: np.ndarray, E: float, v: float) -> np.n
     """
     tris = np.asarray(tris, dtype=np.int64)
     faces, owner = boundary_faces(part.cells, part.cell_type, part.n_points)
-    idx, _ = match_faces(tris, faces, part.n_points)
+    idx, _ = match_triangles(tris, faces, part.n_points)
     p = part.points
     area = 0.5 * np.linalg.norm(np.cross(p[tris[:, 1]] - p[tris[:, 0]],
                                          p[tris[:, 2]] - p[tris[:, 0]]), axis=1)
@@ -251,7 +123,7 @@ def facet_auto_penalty(part: Part, tris: np.ndarray, E: float, v: float) -> np.n
 def check_inverted(part: Part) -> list[Problem]:
     """Errors for cells with a non-positive corner Jacobian or volume."""
     jac = corner_jacobians(part.points, part.cells, part.cell_type)
-    vol = _cell_volumes(part)
+    vol = _local_volumes(part)
     bad = (jac.min(axis=1) <= 0) | (vol <= 0)
     if not bad.any():
         return []
@@ -270,7 +142,7 @@ def check_surface_orientation(part: Part) -> list[Problem]:
     for name, tris in part.surfaces.items():
         if not len(tris):
             continue
-        idx, same = match_faces(tris, faces, part.n_points)
+        idx, same = match_triangles(tris, faces, part.n_points)
         missing = int((idx < 0).sum())
         inward = int(((idx >= 0) & ~same).sum())
         if missing:
@@ -286,7 +158,7 @@ def check_surface_orientation(part: Part) -> list[Problem]:
 
 
 def _closed_boundary(part: Part) -> tuple[np.ndarray, np.ndarray]:
-    faces, _ = boundary_faces(part.cells, part.cell_type, part.n_points, split_quads=True)
+    faces, _ = boundary_faces(part.cells, part.cell_type, part.n_points, quads="split")
     return part.points, faces
 
 

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ValidationError
-from ..part import CELL_NODES, Part
+from ..part import Part
+from ..topology import CELL_NODES, SUPPORTED_CELL_TYPES
 from .validate import _fromstring, _xpath
 
 __all__ = ["read_feb_parts"]
@@ -131,9 +132,9 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
     parts_raw = []
     for el in mesh.findall("Elements"):
         name, etype = el.get("name"), el.get("type")
-        if etype not in CELL_NODES:
+        if etype not in SUPPORTED_CELL_TYPES:
             raise ValidationError(f"{p}: Elements {name!r}: type {etype!r} not supported "
-                                  f"(supported: {', '.join(CELL_NODES)})")
+                                  f"(supported: {', '.join(SUPPORTED_CELL_TYPES)})")
         conn = _rows(_xpath("elem/text()")(el), CELL_NODES[etype], f"{p}: Elements {name!r}")
         if name in blocks:
             pids, pxyz = blocks[name]

@@ -487,7 +487,7 @@ def _kill_group(proc: subprocess.Popen, grace: float = 5.0) -> None:
 
 def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
               timeout: float | None = None, workdir: str | os.PathLike[str] | None = None,
-              on_progress: Callable[[float, float | None], None] | None = None,
+              progress: Callable[[float, float | None], None] | None = None,
               extra_args: Sequence[str] = (), negative_jacobians: int = 20) -> RunResult:
     """Solve ``feb`` with FEBio and classify the ending.
 
@@ -504,8 +504,8 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
         Time limit in seconds; FEBio is stopped when it is reached.
     workdir : path-like, optional
         Run in this folder on a copy of ``feb`` (default: the model's own folder).
-    on_progress : callable, optional
-        Called as ``on_progress(time_reached, final_time)`` after every converged step.
+    progress : callable, optional
+        Called as ``progress(time_reached, final_time)`` after every converged step.
     extra_args : sequence of str
         More FEBio arguments.
     negative_jacobians : int
@@ -569,9 +569,9 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
                 if m:
                     with contextlib.suppress(ValueError):
                         reached[0] = float(m.group(1))
-                    if on_progress is not None:
+                    if progress is not None:
                         try:
-                            on_progress(reached[0], final)
+                            progress(reached[0], final)
                         except Exception:  # a progress display must not kill the run
                             logger.debug("progress callback failed", exc_info=True)
 

@@ -45,18 +45,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ..topology import CELL_NODES, FACET_NODES
+
 __all__ = ["Problem", "validate_feb", "validate_tree", "errors_of", "format_problems",
-           "feb_schema", "SECTION_ORDER", "NODES_PER_ELEMENT"]
+           "feb_schema", "SECTION_ORDER"]
 
 #: Section order FEBio Studio writes and FEBio reads (each optional except Module and Mesh).
 SECTION_ORDER = ("Module", "Control", "Globals", "Material", "Mesh", "MeshDomains", "MeshData",
                  "Initial", "Boundary", "Rigid", "Loads", "Contact", "Constraints", "Discrete",
                  "Step", "LoadData", "Output")
-
-NODES_PER_ELEMENT = {"tet4": 4, "tet10": 10, "tet15": 15, "tet20": 20, "penta6": 6,
-                     "penta15": 15, "hex8": 8, "hex20": 20, "hex27": 27, "pyra5": 5,
-                     "pyra13": 13}
-NODES_PER_FACET = {"tri3": 3, "quad4": 4, "tri6": 6, "tri7": 7, "quad8": 8, "quad9": 9}
 
 # Parameter names FEBio 4.11 accepts, from its parameter lists (BEGIN_FECORE_CLASS blocks).
 _ELASTIC = frozenset({"density", "E", "v"})
@@ -575,7 +572,7 @@ def _elements(c: _Checker, el) -> None:
     if not len(ids):
         c.add(f"Elements {name!r} is empty", el, "element-id")
         return
-    nper = NODES_PER_ELEMENT.get(etype or "")
+    nper = CELL_NODES.get(etype or "")
     if nper is None:
         c.add(f"Elements {name!r}: unknown element type {etype!r}", el, "element-nodes")
     elif len(counts) != len(ids) or np.any(counts != nper):
@@ -630,7 +627,7 @@ def _surface(c: _Checker, el) -> None:
         c.add(f"surface {name!r} defined twice", el, "set-name")
     facets = [f for f in el if isinstance(f.tag, str)]
     ids_all: list[np.ndarray] = []
-    for ftype, nper in NODES_PER_FACET.items():
+    for ftype, nper in FACET_NODES.items():
         texts = _xpath(f"{ftype}/text()")(el)
         if not texts:
             continue
@@ -643,7 +640,7 @@ def _surface(c: _Checker, el) -> None:
             c.add(f"surface {name!r}: a {ftype} facet has {int(counts[counts != nper][0])} "
                   f"nodes; {ftype} needs {nper}", el, "set-nodes")
         ids_all.append(flat)
-    unknown = [f.tag for f in facets if f.tag not in NODES_PER_FACET]
+    unknown = [f.tag for f in facets if f.tag not in FACET_NODES]
     if unknown:
         c.add(f"surface {name!r}: unknown facet type <{unknown[0]}>", el, "set-nodes")
     ids = np.concatenate(ids_all) if ids_all else np.zeros(0, dtype=np.int64)

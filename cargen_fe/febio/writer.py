@@ -494,7 +494,7 @@ def _block(name: str, role: str, n: tuple[int, int], nz: int, z0: float, z1: flo
     corners = np.stack([idx((b >> 2) & 1, (b >> 1) & 1, b & 1) for b in range(8)], axis=1)
     local = _KUHN if cell_type == "tet4" else _WEDGES
     cells = corners[:, local].reshape(-1, local.shape[1])
-    from .presolve import boundary_faces
+    from ..topology import boundary_faces
 
     faces, _ = boundary_faces(cells, cell_type, len(pts))
     fz = pts[faces][:, :, 2]

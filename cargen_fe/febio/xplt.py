@@ -249,31 +249,31 @@ class PlotDomain:
     ----------
     name : str
         Domain name (the ``Elements name=`` of the .feb).
-    elem_type : str
+    cell_type : str
         Element type name (``"tet4"``, ``"hex8"``, ...).
     part_id : int
         Material id (1-based) of the domain.
     element_ids : (k,) int64
         FEBio element ids.
-    connectivity : (k, c) int64
+    cells : (k, c) int64
         0-based node indices into :attr:`PlotMesh.nodes`.
     """
 
     name: str
-    elem_type: str
+    cell_type: str
     part_id: int
     element_ids: np.ndarray
-    connectivity: np.ndarray
+    cells: np.ndarray
 
     @property
     def n_elements(self) -> int:
-        return int(self.connectivity.shape[0])
+        return int(self.cells.shape[0])
 
     @cached_property
     def domain_nodes(self) -> np.ndarray:
         """(q,) int64: the domain's nodes in the order FEBio stores node-format domain data
-        (first appearance in the connectivity)."""
-        return _first_appearance(self.connectivity.ravel())
+        (first appearance in the cells)."""
+        return _first_appearance(self.cells.ravel())
 
 
 @dataclass(frozen=True, eq=False)
@@ -745,10 +745,10 @@ def _read_mesh(r: _Reader, buf, a: int, b: int) -> PlotMesh:
     if len(nodes) == 0:
         raise r.fail("mesh section has no nodes")
     for d in domains:
-        if d.connectivity.size and (d.connectivity.min() < 0
-                                    or d.connectivity.max() >= len(nodes)):
+        if d.cells.size and (d.cells.min() < 0
+                                    or d.cells.max() >= len(nodes)):
             raise r.fail(f"domain {d.name!r} references node index "
-                         f"{int(d.connectivity.max())} but the mesh has {len(nodes)} nodes")
+                         f"{int(d.cells.max())} but the mesh has {len(nodes)} nodes")
     return PlotMesh(node_ids=node_ids, nodes=nodes, domains=tuple(domains),
                     surfaces=tuple(surfaces), node_sets=MappingProxyType(node_sets),
                     element_sets=MappingProxyType(element_sets), parts=MappingProxyType(parts))
@@ -817,9 +817,9 @@ def _read_domain(r: _Reader, buf, a: int, b: int, index: int, n_nodes: int) -> P
         raise r.fail(f"domain {index + 1} has no (known) element type")
     if conn.size == 0:
         conn = np.zeros((0, ELEMENT_TYPES[etype][1]), dtype=np.int64)
-    return PlotDomain(name=name or f"domain{index + 1}", elem_type=ELEMENT_TYPES[etype][0],
+    return PlotDomain(name=name or f"domain{index + 1}", cell_type=ELEMENT_TYPES[etype][0],
                       part_id=int(part_id), element_ids=_frozen(ids),
-                      connectivity=_frozen(conn))
+                      cells=_frozen(conn))
 
 
 _SURFACE_IDS = {"hdr": SURFACE_HDR, "list": FACE_LIST, "rec": FACE, "id": SURFACE_ID,
@@ -976,7 +976,7 @@ def _store(r: _Reader, item: DictItem, region_id: int, arr: np.ndarray, mesh: Pl
             raise r.fail(f"{what}: domain id {region_id} but the mesh has "
                          f"{len(mesh.domains)} domains")
         region = mesh.domains[region_id - 1]
-        n_items, per_item = region.n_elements, region.connectivity.shape[1]
+        n_items, per_item = region.n_elements, region.cells.shape[1]
     else:
         found = [s for s in mesh.surfaces if s.surface_id == region_id]
         if not found:

@@ -50,9 +50,10 @@ import numpy as np
 from ..errors import MeshingError
 from ..part import Part
 from ..surface import Surface
+from ..topology import boundary_faces, match_triangles
 from .ftetwild_backend import FtetwildOptions
 from .ftetwild_backend import tetrahedralize as ftetwild_tetrahedralize
-from .optimize import ImproveReport, boundary_faces, face_keys, improve_tets
+from .optimize import ImproveReport, improve_tets
 from .quality import QualityThresholds
 from .repair import RepairReport, repair_surface
 from .tetgen_backend import TetgenOptions
@@ -217,21 +218,11 @@ def _compact(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def _check_footprint(label: str, fp_tris: np.ndarray, tets: np.ndarray, n: int) -> None:
     """Every footprint triangle must be a boundary face, oriented out of the bone."""
-    bf = boundary_faces(tets, n)
-    kb = face_keys(bf, n)
-    order = np.argsort(kb)
-    kf = face_keys(fp_tris, n)
-    pos = np.searchsorted(kb[order], kf)
-    pos = np.minimum(pos, len(kb) - 1)
-    found = kb[order][pos] == kf
-    if not found.all():
-        raise MeshingError(f"{label}: {int((~found).sum())} footprint faces are not on the "
+    bf, _ = boundary_faces(tets, "tet4", n)
+    idx, same = match_triangles(fp_tris, bf, n)
+    if np.any(idx < 0):
+        raise MeshingError(f"{label}: {int((idx < 0).sum())} footprint faces are not on the "
                            "mesh boundary")
-    ref = bf[order][pos]
-    # same cyclic order <=> same orientation
-    same = np.zeros(len(fp_tris), dtype=bool)
-    for r in range(3):
-        same |= np.all(np.roll(ref, r, axis=1) == fp_tris, axis=1)
     if not same.all():
         raise MeshingError(f"{label}: {int((~same).sum())} footprint faces point into the bone "
                            "(input surface orientation?)")
@@ -339,7 +330,7 @@ def _nearest_footprint(bone: Surface, fp: np.ndarray, nodes: np.ndarray,
     """Boundary faces whose nearest bone face is a footprint face, and their distance."""
     import igl
 
-    bf = boundary_faces(tets, len(nodes))
+    bf, _ = boundary_faces(tets, "tet4", len(nodes))
     cen = nodes[bf].mean(axis=1)
     _, idx, _ = igl.point_mesh_squared_distance(cen, bone.points, bone.faces)
     in_fp = np.zeros(bone.n_faces, dtype=bool)

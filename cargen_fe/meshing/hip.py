@@ -62,7 +62,7 @@ class CartilageInput:
     base_points: np.ndarray
     top_points: np.ndarray
     faces: np.ndarray
-    bone_faces: np.ndarray
+    footprint: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,7 +84,7 @@ def load_hip_inputs(cartilage_dir: str | os.PathLike[str]) -> HipInputs:
 
     def arrays(x) -> CartilageInput:
         return CartilageInput(np.asarray(x.base_points), np.asarray(x.top_points),
-                              np.asarray(x.faces), np.asarray(x.bone_faces))
+                              np.asarray(x.faces), np.asarray(x.footprint))
 
     return HipInputs(c.femur, c.pelvis, arrays(c.femoral), arrays(c.acetabular))
 
@@ -168,7 +168,7 @@ def mesh_hip(inputs: HipInputs, options: HipMeshOptions | None = None, *,
                             ("pelvis", "pelvis", inputs.acetabular)):
         bone = getattr(inputs, key)
         say(f"  {PART_NAMES[key]}: meshing with {opt.backend} ...")
-        res = mesh_bone_detailed(bone, cart.bone_faces, PART_NAMES[key], kind=kind,
+        res = mesh_bone_detailed(bone, cart.footprint, PART_NAMES[key], kind=kind,
                                  backend=opt.backend, tetgen=opt.tetgen, ftetwild=opt.ftetwild,
                                  timeout=opt.timeout, thresholds=opt.thresholds,
                                  fixed_depth=opt.fixed_depth, load_depth=opt.load_depth,

@@ -54,9 +54,9 @@ import logging
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.topology import boundary_half_edges
 from ..part import Part
 from ..surface import check_faces, check_points
+from ..topology import boundary_half_edges
 
 __all__ = ["layered_cartilage", "split_wedges", "layer_fractions", "rim_quads"]
 

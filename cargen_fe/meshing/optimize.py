@@ -32,12 +32,14 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["tet_q", "ImproveReport", "improve_tets", "boundary_faces", "face_keys"]
+from ..topology import boundary_faces, cell_edges
+
+__all__ = ["tet_q", "ImproveReport", "improve_tets"]
 
 log = logging.getLogger(__name__)
 
 _SIN_REG = np.sqrt(8.0) / 3.0  # sin(70.53 deg)
-_EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+_EDGES = cell_edges("tet4")
 # the two faces (by opposite vertex) that share each edge: faces opposite the other vertices
 _EDGE_OPP = ((2, 3), (1, 3), (1, 2), (0, 3), (0, 2), (0, 1))
 
@@ -77,26 +79,6 @@ def _q_from_coords(x: np.ndarray) -> np.ndarray:
         s = det * ln[k] / np.maximum(area[i] * area[j], 1e-300)
         smin = s if smin is None else np.minimum(smin, s)
     return np.minimum(sj, smin / _SIN_REG)
-
-
-def face_keys(faces: np.ndarray, n_points: int) -> np.ndarray:
-    """(m,) int64 key of each triangle's vertex set (order-independent)."""
-    f = np.sort(np.asarray(faces, dtype=np.int64), axis=1)
-    n = np.int64(max(n_points, 1))
-    if n > 2_000_000:
-        raise ValueError("face_keys supports up to 2,000,000 points")
-    return (f[:, 0] * n + f[:, 1]) * n + f[:, 2]
-
-
-def boundary_faces(tets: np.ndarray, n_points: int | None = None) -> np.ndarray:
-    """(m, 3) int: faces used by one tet, oriented outward (normal away from the tet)."""
-    t = np.asarray(tets, dtype=np.int64)
-    if not len(t):
-        return np.zeros((0, 3), dtype=np.int64)
-    f = np.concatenate([t[:, [1, 2, 3]], t[:, [0, 3, 2]], t[:, [0, 1, 3]], t[:, [0, 2, 1]]])
-    key = face_keys(f, int(t.max()) + 1 if n_points is None else n_points)
-    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
-    return f[cnt[inv] == 1]
 
 
 @dataclass(frozen=True)
@@ -496,7 +478,7 @@ def improve_tets(points: np.ndarray, tets: np.ndarray, *, fixed: np.ndarray | No
     pts = np.asarray(points, dtype=np.float64)
     t = np.asarray(tets, dtype=np.int64)
     fx = np.zeros(len(pts), dtype=bool) if fixed is None else np.asarray(fixed, bool).copy()
-    bf = boundary_faces(t, len(pts))
+    bf, _ = boundary_faces(t, "tet4", len(pts))
     fx[bf.ravel()] = True
     w = _Work(pts, t, fx, np.zeros((0, 3), np.int64) if locked_faces is None else locked_faces,
               bf)

@@ -55,7 +55,8 @@ import numpy as np
 
 from .._atomic import atomic_path, write_text_atomic
 from ..errors import QualityError
-from ..part import CELL_NODES, Part
+from ..part import Part
+from ..topology import CELL_NODES, SUPPORTED_CELL_TYPES, cell_corners, cell_edges, cell_faces
 
 __all__ = [
     "METRICS",
@@ -79,36 +80,14 @@ log = logging.getLogger(__name__)
 METRICS = ("volume", "min_dihedral", "max_dihedral", "scaled_jacobian", "radius_ratio",
            "aspect_ratio", "edge_ratio")
 
-# local corner frames: corner, then its three edge neighbours in right-handed order
-_CORNERS = {
-    "tet4": np.array([[0, 1, 2, 3], [1, 2, 0, 3], [2, 0, 1, 3], [3, 0, 2, 1]]),
-    "penta6": np.array([[0, 1, 2, 3], [1, 2, 0, 4], [2, 0, 1, 5],
-                        [3, 5, 4, 0], [4, 3, 5, 1], [5, 4, 3, 2]]),
-    "hex8": np.array([[0, 1, 3, 4], [1, 2, 0, 5], [2, 3, 1, 6], [3, 0, 2, 7],
-                      [4, 7, 5, 0], [5, 4, 6, 1], [6, 5, 7, 2], [7, 6, 4, 3]]),
-}
 _SJ_SCALE = {"tet4": np.sqrt(2.0), "penta6": 2.0 / np.sqrt(3.0), "hex8": 1.0}
 
-# faces (outward orientation irrelevant: normals are oriented away from the centroid)
-_FACES = {
-    "tet4": [(1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1)],
-    "penta6": [(0, 2, 1), (3, 4, 5), (0, 1, 4, 3), (1, 2, 5, 4), (2, 0, 3, 5)],
-    "hex8": [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6),
-             (3, 0, 4, 7)],
-}
-# (face i, face j) meeting at each edge
-_EDGE_FACES = {
-    "tet4": None,  # computed: edge (a, b) is shared by the faces opposite the other two
-    "penta6": [(0, 2), (0, 3), (0, 4), (1, 2), (1, 3), (1, 4), (4, 2), (2, 3), (3, 4)],
-    "hex8": [(0, 2), (0, 3), (0, 4), (0, 5), (1, 2), (1, 3), (1, 4), (1, 5),
-             (5, 2), (2, 3), (3, 4), (4, 5)],
-}
-_EDGES = {
-    "tet4": [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)],
-    "penta6": [(0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5)],
-    "hex8": [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
-             (0, 4), (1, 5), (2, 6), (3, 7)],
-}
+
+def _edge_face_pairs(cell_type: str) -> list[tuple[int, int]]:
+    """(face i, face j) meeting at each edge of :func:`~cargen_fe.topology.cell_edges`."""
+    faces = cell_faces(cell_type)
+    return [tuple(i for i, f in enumerate(faces) if a in f and b in f)  # type: ignore[misc]
+            for a, b in cell_edges(cell_type)]
 
 
 # ----------------------------------------------------------------------------- tet helpers
@@ -159,7 +138,7 @@ def _corner_tet_reference(cell_type: str) -> tuple[float, float]:
 def _corner_tet_worst(x: np.ndarray, cell_type: str) -> tuple[np.ndarray, np.ndarray]:
     rr_min = None
     ar_max = None
-    for c in _CORNERS[cell_type]:
+    for c in cell_corners(cell_type):
         rr, ar = _tet_radius_aspect(x[:, c[0]], x[:, c[1]], x[:, c[2]], x[:, c[3]])
         rr_min = rr if rr_min is None else np.minimum(rr_min, rr)
         ar_max = ar if ar_max is None else np.maximum(ar_max, ar)
@@ -217,12 +196,8 @@ def _face_normals(x: np.ndarray, face: tuple[int, ...], centroid: np.ndarray) ->
 def _dihedrals(x: np.ndarray, cell_type: str) -> np.ndarray:
     """(k, n_edges) dihedral angles in degrees."""
     cen = x.mean(axis=1)
-    normals = [_face_normals(x, f, cen) for f in _FACES[cell_type]]  # type: ignore[attr-defined]
-    if cell_type == "tet4":
-        # face k is opposite vertex k (faces listed that way); edge (a,b): faces of the others
-        pairs = [tuple(sorted(set(range(4)) - {a, b})) for a, b in _EDGES["tet4"]]
-    else:
-        pairs = _EDGE_FACES[cell_type]  # type: ignore[assignment]
+    normals = [_face_normals(x, f, cen) for f in cell_faces(cell_type)]
+    pairs = _edge_face_pairs(cell_type)
     out = np.empty((len(x), len(pairs)))
     for k, (i, j) in enumerate(pairs):
         ni, nj = normals[i], normals[j]
@@ -253,8 +228,9 @@ def cell_metrics(points: np.ndarray, cells: np.ndarray, cell_type: str) -> dict[
     dict of str to (k,) float
         Keys :data:`METRICS`.
     """
-    if cell_type not in CELL_NODES:
-        raise ValueError(f"unknown cell type {cell_type!r}; expected one of {list(CELL_NODES)}")
+    if cell_type not in SUPPORTED_CELL_TYPES:
+        raise ValueError(f"unknown cell type {cell_type!r}; expected one of "
+                         f"{list(SUPPORTED_CELL_TYPES)}")
     pts = np.asarray(points, dtype=np.float64)
     cl = np.asarray(cells, dtype=np.int64)
     if cl.ndim != 2 or cl.shape[1] != CELL_NODES[cell_type]:
@@ -266,7 +242,7 @@ def cell_metrics(points: np.ndarray, cells: np.ndarray, cell_type: str) -> dict[
     x = pts[cl]  # (k, c, 3)
     # scaled Jacobian at the corners
     sj = None
-    for c in _CORNERS[cell_type]:
+    for c in cell_corners(cell_type):
         e1, e2, e3 = (x[:, c[i]] - x[:, c[0]] for i in (1, 2, 3))
         det = np.einsum("ij,ij->i", e1, np.cross(e2, e3))
         ln = (np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
@@ -275,7 +251,7 @@ def cell_metrics(points: np.ndarray, cells: np.ndarray, cell_type: str) -> dict[
         sj = val if sj is None else np.minimum(sj, val)
     sj = np.clip(sj * _SJ_SCALE[cell_type], -1.0, 1.0)
     # edges
-    el = np.stack([np.linalg.norm(x[:, a] - x[:, b], axis=1) for a, b in _EDGES[cell_type]],
+    el = np.stack([np.linalg.norm(x[:, a] - x[:, b], axis=1) for a, b in cell_edges(cell_type)],
                   axis=1)
     lmin, lmax = el.min(axis=1), el.max(axis=1)
     with np.errstate(divide="ignore"):

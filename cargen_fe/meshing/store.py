@@ -37,7 +37,8 @@ import numpy as np
 
 from .._atomic import atomic_path, write_text_atomic
 from ..errors import InputError
-from ..part import CELL_NODES, Part
+from ..part import Part
+from ..topology import SUPPORTED_CELL_TYPES
 from .quality import QualityReport, cell_metrics
 
 __all__ = ["write_parts", "read_parts", "read_manifest", "MANIFEST", "VTK_CELL"]
@@ -194,7 +195,7 @@ def _read_npz(path: Path) -> Part:
         if k not in a:
             raise InputError(f"{path}: missing array {k!r}")
     ct = str(a["cell_type"])
-    if ct not in CELL_NODES:
+    if ct not in SUPPORTED_CELL_TYPES:
         raise InputError(f"{path}: unknown cell type {ct!r}")
     surfaces = {str(n): a[f"surface_{i}"] for i, n in enumerate(a["surface_names"].tolist())}
     sets = {str(n): a[f"node_set_{i}"] for i, n in enumerate(a["node_set_names"].tolist())}

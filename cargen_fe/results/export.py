@@ -70,14 +70,14 @@ def export_vtu(plot: PlotFile, outdir: str | os.PathLike[str], stem: str, *,
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     mesh = plot.mesh
-    doms = [d for d in mesh.domains if d.elem_type in MESHIO_CELLS]
-    skipped = [d.name for d in mesh.domains if d.elem_type not in MESHIO_CELLS]
+    doms = [d for d in mesh.domains if d.cell_type in MESHIO_CELLS]
+    skipped = [d.name for d in mesh.domains if d.cell_type not in MESHIO_CELLS]
     if skipped:
         logger.warning("VTU export skips domains of unsupported element types: %s",
                        ", ".join(skipped))
     if not doms:
         raise ResultsError(f"{plot.path}: no domain of an exportable element type")
-    cells = [(MESHIO_CELLS[d.elem_type], np.asarray(d.connectivity)) for d in doms]
+    cells = [(MESHIO_CELLS[d.cell_type], np.asarray(d.cells)) for d in doms]
     surf_list = [s for s in mesh.surfaces if s.n_faces and (
         np.all(s.nodes_per_face == 3) or np.all(s.nodes_per_face == 4))]
     idx = range(plot.n_states) if states is None else [i % plot.n_states for i in states]

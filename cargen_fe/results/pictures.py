@@ -25,8 +25,8 @@ import numpy as np
 from .._atomic import atomic_path
 from ..errors import ResultsError
 from ..febio.xplt import PlotFile, PlotSurface
+from ..topology import boundary_faces
 from .summary import is_cartilage, von_mises
-from .topology import boundary_faces
 
 __all__ = ["RENDERER_ENV", "render_backend", "picture_von_mises", "picture_contact_pressure",
            "picture_histogram", "write_pictures", "image_variance"]
@@ -156,16 +156,16 @@ def _pv_domain(plot, domain, vm, state, path):
     import pyvista
 
     dom = plot.mesh.domain(domain)
-    if dom.elem_type not in _VTK_CELL:
-        raise ResultsError(f"cannot draw element type {dom.elem_type} of domain {domain}")
+    if dom.cell_type not in _VTK_CELL:
+        raise ResultsError(f"cannot draw element type {dom.cell_type} of domain {domain}")
     x = _deformed(plot, state)
-    used = np.unique(dom.connectivity)
+    used = np.unique(dom.cells)
     remap = np.full(plot.mesh.n_nodes, -1, dtype=np.int64)
     remap[used] = np.arange(used.size)
-    conn = remap[dom.connectivity]
+    conn = remap[dom.cells]
     k, c = conn.shape
     cells = np.concatenate([np.full((k, 1), c, np.int64), conn], axis=1).ravel()
-    grid = pyvista.UnstructuredGrid(cells, np.full(k, _VTK_CELL[dom.elem_type], np.uint8),
+    grid = pyvista.UnstructuredGrid(cells, np.full(k, _VTK_CELL[dom.cell_type], np.uint8),
                                     x[used])
     grid.cell_data["von Mises (MPa)"] = vm
     _pv_render(grid, "von Mises (MPa)", _title(domain, "von Mises stress", plot, state),
@@ -243,7 +243,7 @@ def _mpl_polys(x: np.ndarray, faces: np.ndarray, values: np.ndarray, title: str,
 
 def _mpl_domain(plot, domain, vm, state, path):
     dom = plot.mesh.domain(domain)
-    faces, owner = boundary_faces(dom.connectivity, dom.elem_type)
+    faces, owner = boundary_faces(dom.cells, dom.cell_type, quads="keep")
     _mpl_polys(_deformed(plot, state), faces, vm[owner],
                _title(domain, "von Mises stress", plot, state), "von Mises stress (MPa)",
                path)

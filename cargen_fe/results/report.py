@@ -64,7 +64,7 @@ def solve_and_report(feb: str | os.PathLike[str], folder: str | os.PathLike[str]
     folder = Path(folder)
     last = [-1.0]
 
-    def on_progress(t: float, final: float | None) -> None:
+    def on_time(t: float, final: float | None) -> None:
         if progress is None:
             return
         frac = t / final if final else None
@@ -75,7 +75,7 @@ def solve_and_report(feb: str | os.PathLike[str], folder: str | os.PathLike[str]
         progress(f"[solve] FEBio t = {t:g}{of}")
 
     result = run_febio(feb, febio=febio, timeout=timeout, workdir=folder,
-                       on_progress=on_progress)
+                       progress=on_time)
     if progress is not None:
         progress(f"[solve] {result.message}")
     try:

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..febio.logfile import LogData
 from ..febio.xplt import PlotDomain, PlotFile, PlotSurface
-from .topology import face_neighbours
+from ..topology import face_neighbours
 
 __all__ = [
     "PEAK_RATIO_LIMIT",
@@ -81,9 +81,9 @@ def von_mises(stress: np.ndarray) -> np.ndarray:
                    + 3.0 * (xy * xy + yz * yz + xz * xz))
 
 
-def element_centroids(nodes: np.ndarray, connectivity: np.ndarray) -> np.ndarray:
+def element_centroids(nodes: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """(k, 3) float64: mean of each element's nodes."""
-    return np.asarray(nodes, dtype=np.float64)[np.asarray(connectivity)].mean(axis=1)
+    return np.asarray(nodes, dtype=np.float64)[np.asarray(cells)].mean(axis=1)
 
 
 def face_areas(nodes: np.ndarray, surface: PlotSurface) -> np.ndarray:
@@ -296,9 +296,9 @@ class _DomainGeometry:
 
     def __init__(self, dom: PlotDomain, nodes: np.ndarray) -> None:
         self.dom = dom
-        self.centroids = element_centroids(nodes, dom.connectivity)
+        self.centroids = element_centroids(nodes, dom.cells)
         try:
-            self.pairs = face_neighbours(dom.connectivity, dom.elem_type)
+            self.pairs = face_neighbours(dom.cells, dom.cell_type)
         except ValueError:
             self.pairs = np.zeros((0, 2), dtype=np.int64)
 
@@ -328,7 +328,7 @@ def _domain_stats(geo: _DomainGeometry, stress: np.ndarray, disp: np.ndarray | N
     pos_def = None
     if disp is not None:
         pos_def = tuple(float(v) for v in
-                        (geo.centroids[i] + np.asarray(disp, np.float64)[dom.connectivity[i]]
+                        (geo.centroids[i] + np.asarray(disp, np.float64)[dom.cells[i]]
                          .mean(axis=0)))
     spurious = bool((peak_ratio is not None and peak_ratio > peak_limit)
                     or (jump_ratio is not None and jump_ratio > jump_limit))
