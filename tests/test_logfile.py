@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cargen_fe.errors import InputError, ResultsError
+from cargen_fe.febio.febfile import read_feb_info
 from cargen_fe.febio.logfile import (
     parse_febio_log,
     parse_logfile,
@@ -13,7 +14,6 @@ from cargen_fe.febio.logfile import (
     read_febio_log,
     read_logfile,
 )
-from cargen_fe.results.febinfo import read_feb_info
 
 
 @pytest.fixture(scope="module")

@@ -478,7 +478,7 @@ def read_declared_logfiles(specs, folder: str | os.PathLike[str], *,
     Parameters
     ----------
     specs : iterable of LogfileSpec
-        From :func:`cargen_fe.results.febinfo.read_feb_info`.
+        From :func:`cargen_fe.febio.febfile.read_feb_info`.
     folder : path-like
         Where FEBio wrote them (the model's folder).
     missing_ok : bool

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, ValidationError
+from ..errors import ValidationError
 from ..part import Part
 from ..topology import CELL_NODES, SUPPORTED_CELL_TYPES
-from .validate import _fromstring, _xpath
+from .febfile import int_rows, number_list, parse_feb, xpath
 
 __all__ = ["read_feb_parts"]
 
@@ -28,24 +28,17 @@ log = logging.getLogger(__name__)
 
 
 def _ints(text: str | None, what: str) -> np.ndarray:
-    if text is None or not text.strip():
-        return np.zeros(0, dtype=np.int64)
     try:
-        return _fromstring(text.strip(), np.int64)
+        return number_list((text or "").strip(), np.int64)
     except ValueError:
         raise ValidationError(f"{what}: entries must be integers") from None
 
 
 def _rows(texts: list, width: int, what: str) -> np.ndarray:
-    if not texts:
-        return np.zeros((0, width), dtype=np.int64)
     try:
-        flat = _fromstring(",".join(texts), np.int64)
+        return int_rows(texts, width)
     except ValueError:
-        raise ValidationError(f"{what}: entries must be integers") from None
-    if flat.size != width * len(texts):
-        raise ValidationError(f"{what}: rows do not all have {width} entries")
-    return flat.reshape(-1, width)
+        raise ValidationError(f"{what}: entries must be integers, {width} per row") from None
 
 
 def _local(gids: np.ndarray, ids: np.ndarray) -> np.ndarray | None:
@@ -87,16 +80,8 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
     >>> [p.name for p in parts]                  # doctest: +SKIP
     ['femur_bone', 'femur_cart', 'pelvis_cart', 'pelvis_bone']
     """
-    from lxml import etree
-
     p = Path(path)
-    try:
-        tree = etree.parse(str(p), etree.XMLParser(huge_tree=True, remove_comments=True))
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read: {exc}") from exc
-    except etree.XMLSyntaxError as exc:
-        raise InputError(f"{p}: not well-formed XML: {exc}") from exc
-    root = tree.getroot()
+    root = parse_feb(p)
     mesh = root.find("Mesh")
     if root.tag != "febio_spec" or mesh is None:
         raise ValidationError(f"{p}: no <febio_spec>/<Mesh> section")
@@ -106,10 +91,10 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
     all_ids, all_xyz = [], []
     for nodes in mesh.findall("Nodes"):
         what = f"{p}: Nodes {nodes.get('name')!r}"
-        ids = _rows(_xpath("node/@id")(nodes), 1, what).ravel()
-        texts = _xpath("node/text()")(nodes)
+        ids = _rows(xpath("node/@id")(nodes), 1, what).ravel()
+        texts = xpath("node/text()")(nodes)
         try:
-            xyz = (_fromstring(",".join(texts), np.float64).reshape(-1, 3) if texts
+            xyz = (number_list(",".join(texts), np.float64).reshape(-1, 3) if texts
                    else np.zeros((0, 3)))
         except ValueError:
             raise ValidationError(f"{what}: coordinates must be 'x,y,z' numbers") from None
@@ -135,7 +120,7 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
         if etype not in SUPPORTED_CELL_TYPES:
             raise ValidationError(f"{p}: Elements {name!r}: type {etype!r} not supported "
                                   f"(supported: {', '.join(SUPPORTED_CELL_TYPES)})")
-        conn = _rows(_xpath("elem/text()")(el), CELL_NODES[etype], f"{p}: Elements {name!r}")
+        conn = _rows(xpath("elem/text()")(el), CELL_NODES[etype], f"{p}: Elements {name!r}")
         if name in blocks:
             pids, pxyz = blocks[name]
             if np.any(np.diff(pids) <= 0):
@@ -185,7 +170,7 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
         if any(f.tag != "tri3" for f in kids):
             log.warning("%s: surface %s has non-triangle facets; not read", p, name)
             continue
-        tris = _rows(_xpath("tri3/text()")(s), 3, f"{p}: surface {name!r}")
+        tris = _rows(xpath("tri3/text()")(s), 3, f"{p}: surface {name!r}")
         hit = owner(name, tris.ravel())
         if hit is None:
             log.warning("%s: surface %s spans several parts; not read", p, name)

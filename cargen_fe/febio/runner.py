@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FebioNotFoundError, InputError, SolverError
+from .febfile import read_feb_info
 from .logfile import FebioLog, parse_febio_log
 
 __all__ = [
@@ -523,8 +524,6 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
     InputError
         ``feb`` does not exist.
     """
-    from ..results.febinfo import read_feb_info
-
     src = Path(feb).expanduser().resolve()
     if not src.is_file():
         raise InputError(f"{src}: FEBio model not found")

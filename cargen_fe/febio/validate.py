@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import functools
 import os
-import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
@@ -46,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ..topology import CELL_NODES, FACET_NODES
+from .febfile import FebSyntaxError, int_lists, number_list, parse_feb, xpath
 
 __all__ = ["Problem", "validate_feb", "validate_tree", "errors_of", "format_problems",
            "feb_schema", "SECTION_ORDER"]
@@ -178,17 +178,12 @@ def validate_feb(path: str | os.PathLike[str], *, schema: bool = True,
     >>> sorted({q.rule for q in validate_feb(p, schema=False)})
     ['root', 'section-order']
     """
-    from lxml import etree
-
     p = Path(path)
-    parser = etree.XMLParser(huge_tree=True, remove_comments=True, remove_pis=True)
     try:
-        tree = etree.parse(str(p), parser)
-    except OSError as exc:
-        return [Problem(f"{p}: cannot read: {exc}", rule="xml")]
-    except etree.XMLSyntaxError as exc:
-        line = exc.position[0] if getattr(exc, "position", None) else exc.lineno
-        return [Problem(f"{p.name}: not well-formed XML: {exc.msg}", line=line, rule="xml")]
+        root = parse_feb(p)
+    except FebSyntaxError as exc:
+        return [Problem(str(exc), line=exc.line, rule="xml")]
+    tree = root.getroottree()
     problems: list[Problem] = []
     if schema:
         xsd = feb_schema()
@@ -286,51 +281,17 @@ class _Checker:
                              "load-controller")
 
 
-@functools.cache
-def _xpath(expr: str):
-    """A compiled XPath returning plain strings (no per-result smart-string objects)."""
-    from lxml import etree
-
-    return etree.XPath(expr, smart_strings=False)
-
-
-def _fromstring(text: str, dtype) -> np.ndarray:
-    """Parse a comma list with numpy in one call; ValueError on any bad token."""
-    if not text.strip():
-        return np.zeros(0, dtype=dtype)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", DeprecationWarning)
-        try:
-            arr = np.fromstring(text, dtype=dtype, sep=",")
-        except DeprecationWarning as exc:
-            raise ValueError(str(exc)) from None
-    if arr.size != text.count(",") + 1:
-        raise ValueError("comma list could not be read to its end")
-    return arr
-
-
 def _int_array(strings: list, what: str) -> np.ndarray:
     try:
-        return _fromstring(",".join(strings), np.int64)
+        return number_list(",".join(strings), np.int64)
     except ValueError:
         raise ValueError(what) from None
-
-
-def _parse_int_lists(texts: list) -> tuple[np.ndarray, np.ndarray]:
-    """Concatenated ints of comma lists and the count per list."""
-    if not texts:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    arr = np.array(texts)
-    counts = np.strings.count(arr, ",") + 1 if hasattr(np, "strings") else (
-        np.char.count(arr, ",") + 1)
-    flat = _fromstring(",".join(texts), np.int64)
-    return flat, counts
 
 
 def _text_ints(text: str | None) -> np.ndarray:
     if text is None or not text.strip():
         return np.zeros(0, dtype=np.int64)
-    return _fromstring(text.strip(), np.int64)
+    return number_list(text.strip(), np.int64)
 
 
 def _nth(el, tag: str, i: int):
@@ -514,14 +475,14 @@ def _mesh(c: _Checker, sec) -> None:
 def _nodes(c: _Checker, el, node_set_names: dict[str, int]) -> None:
     name = el.get("name")
     try:
-        ids = _int_array(_xpath("node/@id")(el), "id")
+        ids = _int_array(xpath("node/@id")(el), "id")
     except ValueError:
         c.add(f"Nodes {name!r}: node ids must be integers", el, "node-id")
         return
-    texts = _xpath("node/text()")(el)
+    texts = xpath("node/text()")(el)
     if len(texts) == len(ids) and len(texts):
         try:
-            xyz = _fromstring(",".join(texts), np.float64)
+            xyz = number_list(",".join(texts), np.float64)
             ok = xyz.size == 3 * len(ids) and bool(np.isfinite(xyz).all())
         except ValueError:
             ok = False
@@ -564,8 +525,8 @@ def _elements(c: _Checker, el) -> None:
         c.add(f"element block name {name!r} used twice (FEBio: duplicate part name)", el,
               "element-name")
     try:
-        ids = _int_array(_xpath("elem/@id")(el), "id")
-        conn, counts = _parse_int_lists(_xpath("elem/text()")(el))
+        ids = _int_array(xpath("elem/@id")(el), "id")
+        conn, counts = int_lists(xpath("elem/text()")(el))
     except ValueError:
         c.add(f"Elements {name!r}: ids and node lists must be integers", el, "element-nodes")
         return
@@ -628,11 +589,11 @@ def _surface(c: _Checker, el) -> None:
     facets = [f for f in el if isinstance(f.tag, str)]
     ids_all: list[np.ndarray] = []
     for ftype, nper in FACET_NODES.items():
-        texts = _xpath(f"{ftype}/text()")(el)
+        texts = xpath(f"{ftype}/text()")(el)
         if not texts:
             continue
         try:
-            flat, counts = _parse_int_lists(texts)
+            flat, counts = int_lists(texts)
         except ValueError:
             c.add(f"surface {name!r}: facet node lists must be integers", el, "set-nodes")
             return

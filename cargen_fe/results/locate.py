@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError, ResultsError
+from ..febio.febfile import FebInfo, read_feb_info
 from ..febio.logfile import LogData, read_declared_logfiles
 from ..febio.runner import NORMAL, RunOutcome, classify_run
 from ..febio.xplt import PlotFile, read_xplt
-from .febinfo import FebInfo, read_feb_info
 
 __all__ = ["ResultSet", "find_result_files", "load_results"]
 

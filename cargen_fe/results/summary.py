@@ -426,7 +426,7 @@ def summarise(plot: PlotFile, *, info=None, logfiles: Mapping[str, LogData] | No
     ----------
     plot : PlotFile
     info : FebInfo, optional
-        From :func:`cargen_fe.results.febinfo.read_feb_info`: tells which surfaces
+        From :func:`cargen_fe.febio.febfile.read_feb_info`: tells which surfaces
         articulate and which node sets are held. Without it every surface with contact
         pressure counts as articulating.
     logfiles : mapping of str to LogData, optional
