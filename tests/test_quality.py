@@ -12,14 +12,12 @@ from cargen_fe.meshing.quality import (
     METRICS,
     QualityThresholds,
     cell_metrics,
-    format_report_table,
     quality_report,
     require_quality,
-    write_histograms,
-    write_report_json,
-    write_report_table,
 )
+from cargen_fe.meshing.store import format_report_table, write_report_json, write_report_table
 from cargen_fe.part import Part
+from cargen_fe.render import quality_histograms
 
 A = 2.0  # edge length of the regular tet
 
@@ -174,7 +172,7 @@ def test_writers(tmp_path):
     text = write_report_table(tmp_path / "q.txt", reps).read_text()
     assert text == format_report_table(reps)
     assert "FAILED" in text and "min_dihedral" in text and "scaled_jacobian" in text
-    pngs = write_histograms(tmp_path / "h", reps[0])
+    pngs = quality_histograms(tmp_path / "h", reps[0])
     assert [p.name for p in pngs][:2] == ["p_min_dihedral.png", "p_max_dihedral.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     assert not list(tmp_path.rglob("*.tmp*"))

@@ -175,7 +175,8 @@ def test_load_results_folders(febio_fixtures):
 
 
 def test_pictures_not_blank(folder, tmp_path):
-    from cargen_fe.results.pictures import image_variance, render_backend, write_pictures
+    from cargen_fe.render import image_variance, render_backend
+    from cargen_fe.results.pictures import write_pictures
 
     plot = read_xplt(folder / "model_small.xplt")
     backends = ["matplotlib"] + (["pyvista"] if render_backend() == "pyvista" else [])

@@ -23,9 +23,9 @@ def cartilage_picture(hip: HipCartilage, path: str | os.PathLike[str],
     coloured by thickness, seen from two sides, to a PNG.
 
     Falls back to matplotlib when off-screen OpenGL is not available (see
-    :func:`cargen_fe.results.pictures.render_backend`).
+    :func:`cargen_fe.render.render_backend`).
     """
-    from ..results.pictures import render_backend
+    from ..render import render_backend
 
     path = Path(path)
     if render_backend() != "pyvista":

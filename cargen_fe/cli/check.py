@@ -67,7 +67,8 @@ def _parts_of_meshio(path: Path):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..meshing.quality import format_report_table, quality_report
+    from ..meshing.quality import quality_report
+    from ..meshing.store import format_report_table
 
     path: Path = args.file
     if not path.exists():

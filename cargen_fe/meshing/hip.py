@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InputError, QualityError
 from ..part import Part
+from ..render import quality_histograms
 from ..surface import Surface
 from .bone import mesh_bone_detailed
 from .ftetwild_backend import FtetwildOptions
@@ -38,11 +39,8 @@ from .quality import (
     QualityThresholds,
     quality_report,
     require_quality,
-    write_histograms,
-    write_report_json,
-    write_report_table,
 )
-from .store import write_parts
+from .store import write_parts, write_report_json, write_report_table
 from .tetgen_backend import TetgenOptions
 
 __all__ = ["HipMeshOptions", "HipMesh", "CartilageInput", "HipInputs", "load_hip_inputs",
@@ -226,7 +224,7 @@ def mesh_hip_stage(cartilage_dir: str | os.PathLike[str], out_dir: str | os.Path
     written.append(write_report_table(out / "quality.txt", hm.reports))
     if histograms:
         for r in hm.reports:
-            written.extend(write_histograms(out / "histograms", r))
+            written.extend(quality_histograms(out / "histograms", r))
     summary = dict(hm.summary)
     summary["seconds"] = round(time.perf_counter() - t0, 3)
     summary["quality"] = {r.part: {"passed": r.passed, "cells": r.n_cells,

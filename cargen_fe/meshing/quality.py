@@ -44,16 +44,12 @@ Examples
 
 from __future__ import annotations
 
-import json
 import logging
-import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .._atomic import atomic_path, write_text_atomic
 from ..errors import QualityError
 from ..part import Part
 from ..topology import CELL_NODES, SUPPORTED_CELL_TYPES, cell_corners, cell_edges, cell_faces
@@ -68,10 +64,6 @@ __all__ = [
     "QualityReport",
     "quality_report",
     "require_quality",
-    "format_report_table",
-    "write_report_json",
-    "write_report_table",
-    "write_histograms",
 ]
 
 log = logging.getLogger(__name__)
@@ -509,89 +501,3 @@ def require_quality(report: QualityReport | Iterable[QualityReport]) -> None:
                            "\n".join(r.message() for r in failed))
 
 
-# ----------------------------------------------------------------------------- writers
-def format_report_table(reports: Sequence[QualityReport]) -> str:
-    """A readable text table: one block per part, one row per metric, then the verdicts."""
-    lines = []
-    for r in reports:
-        lines.append(f"part {r.part}: {r.n_cells} {r.cell_type} elements, {r.n_points} nodes: "
-                     f"{'PASSED' if r.passed else 'FAILED'}")
-        lines.append(f"  {'metric':<16}{'min':>12}{'p1':>12}{'median':>12}{'p99':>12}"
-                     f"{'max':>12}{'failed':>9}")
-        failed = {g.metric: g for g in r.gates}
-        for m in METRICS:
-            s = r.metrics[m]
-            nf = failed[m].n_failed if m in failed else ""
-            lines.append(f"  {m:<16}{s.min:>12.4g}{s.p1:>12.4g}{s.median:>12.4g}"
-                         f"{s.p99:>12.4g}{s.max:>12.4g}{nf!s:>9}")
-        for g in r.gates:
-            lines.append("  " + g.describe(r.part, r.n_cells))
-        lines.append("")
-    return "\n".join(lines)
-
-
-def write_report_json(path: str | os.PathLike[str], reports: Sequence[QualityReport],
-                      extra: Mapping | None = None) -> Path:
-    """Write the reports (and optional extra fields) as JSON, atomically."""
-    doc = {"passed": all(r.passed for r in reports), "parts": [r.to_dict() for r in reports]}
-    if extra:
-        doc.update(extra)
-    return write_text_atomic(path, json.dumps(doc, indent=2, allow_nan=True) + "\n")
-
-
-def write_report_table(path: str | os.PathLike[str], reports: Sequence[QualityReport]) -> Path:
-    """Write :func:`format_report_table` to a text file, atomically."""
-    return write_text_atomic(path, format_report_table(reports))
-
-
-def write_histograms(directory: str | os.PathLike[str], report: QualityReport,
-                     metrics: Sequence[str] = ("min_dihedral", "max_dihedral",
-                                               "scaled_jacobian", "radius_ratio",
-                                               "aspect_ratio", "edge_ratio"),
-                     bins: int = 60) -> list[Path]:
-    """One histogram PNG per metric for one part: ``DIR/PART_METRIC.png``.
-
-    The gate limit, when the metric is gated, is drawn as a red line. Needs matplotlib.
-    """
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
-        raise ImportError("histograms need matplotlib: pip install matplotlib") from exc
-    out = []
-    d = Path(directory)
-    d.mkdir(parents=True, exist_ok=True)
-    limits = {g.metric: g.limit for g in report.gates}
-    fig, ax = plt.subplots(figsize=(5.0, 3.2), dpi=100)
-    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.9)
-    try:
-        for m in metrics:
-            ax.clear()
-            v = np.asarray(report.values.get(m, np.zeros(0)), dtype=np.float64)
-            v = v[np.isfinite(v)]
-            if len(v):
-                if m in ("aspect_ratio", "edge_ratio") and v.max() > 20:
-                    edges = np.logspace(0, np.log10(max(v.max(), 1.0 + 1e-9)), bins)
-                    ax.set_xscale("log")
-                else:
-                    ax.set_xscale("linear")
-                    edges = bins  # type: ignore[assignment]
-                counts, e = np.histogram(v, bins=edges)
-                ax.stairs(counts, e, fill=True, color="#4477aa")
-                ax.set_yscale("log")
-            if m in limits:
-                ax.axvline(limits[m], color="red", lw=1.2, label=f"limit {limits[m]:g}")
-                ax.legend(loc="best", fontsize=8)
-            ax.set_title(f"{report.part}: {m} ({report.n_cells} {report.cell_type})",
-                         fontsize=9)
-            ax.set_xlabel(m + (" (deg)" if "dihedral" in m else ""))
-            ax.set_ylabel("elements")
-            target = d / f"{report.part}_{m}.png"
-            with atomic_path(target) as tmp:
-                fig.savefig(tmp, format="png")
-            out.append(target)
-    finally:
-        plt.close(fig)
-    return out

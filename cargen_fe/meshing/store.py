@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -39,9 +39,10 @@ from .._atomic import atomic_path, write_text_atomic
 from ..errors import InputError
 from ..part import Part
 from ..topology import SUPPORTED_CELL_TYPES
-from .quality import QualityReport, cell_metrics
+from .quality import METRICS, QualityReport, cell_metrics
 
-__all__ = ["write_parts", "read_parts", "read_manifest", "MANIFEST", "VTK_CELL"]
+__all__ = ["write_parts", "read_parts", "read_manifest", "MANIFEST", "VTK_CELL",
+           "format_report_table", "write_report_json", "write_report_table"]
 
 log = logging.getLogger(__name__)
 
@@ -222,3 +223,38 @@ def read_parts(mesh_dir: str | os.PathLike[str]) -> list[Part]:
             raise InputError(f"{d / e['npz']}: does not match {MANIFEST} (part {e['name']})")
         parts.append(part)
     return parts
+
+
+# ----------------------------------------------------------------------------- quality report
+def format_report_table(reports: Sequence[QualityReport]) -> str:
+    """A readable text table: one block per part, one row per metric, then the verdicts."""
+    lines = []
+    for r in reports:
+        lines.append(f"part {r.part}: {r.n_cells} {r.cell_type} elements, {r.n_points} nodes: "
+                     f"{'PASSED' if r.passed else 'FAILED'}")
+        lines.append(f"  {'metric':<16}{'min':>12}{'p1':>12}{'median':>12}{'p99':>12}"
+                     f"{'max':>12}{'failed':>9}")
+        failed = {g.metric: g for g in r.gates}
+        for m in METRICS:
+            s = r.metrics[m]
+            nf = failed[m].n_failed if m in failed else ""
+            lines.append(f"  {m:<16}{s.min:>12.4g}{s.p1:>12.4g}{s.median:>12.4g}"
+                         f"{s.p99:>12.4g}{s.max:>12.4g}{nf!s:>9}")
+        for g in r.gates:
+            lines.append("  " + g.describe(r.part, r.n_cells))
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_report_json(path: str | os.PathLike[str], reports: Sequence[QualityReport],
+                      extra: Mapping | None = None) -> Path:
+    """Write the reports (and optional extra fields) as JSON, atomically."""
+    doc = {"passed": all(r.passed for r in reports), "parts": [r.to_dict() for r in reports]}
+    if extra:
+        doc.update(extra)
+    return write_text_atomic(path, json.dumps(doc, indent=2, allow_nan=True) + "\n")
+
+
+def write_report_table(path: str | os.PathLike[str], reports: Sequence[QualityReport]) -> Path:
+    """Write :func:`format_report_table` to a text file, atomically."""
+    return write_text_atomic(path, format_report_table(reports))

@@ -1,11 +1,8 @@
 """PNG pictures of results: von Mises per cartilage, contact pressure, stress histograms.
 
-Renderings use pyvista off screen. Whether OpenGL works is probed once per process in a
-child process (a broken OpenGL stack can abort the interpreter rather than raise); without
-a display, VTK is pointed at EGL (``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``; Mesa's
-``libegl-mesa0`` and ``libgl1-mesa-dri`` give software EGL). When pyvista cannot render,
-the same pictures are drawn with matplotlib's 3-D axes instead. ``CARGEN_RENDERER=pyvista``
-or ``=matplotlib`` forces one. Histograms always use matplotlib (Agg).
+Renderings use pyvista off screen when :func:`cargen_fe.render.render_backend` says OpenGL
+works here, and the same pictures are drawn with matplotlib's 3-D axes otherwise.
+Histograms always use matplotlib (Agg).
 
 All pictures show the deformed shape of the chosen state, with colour bars in MPa.
 """
@@ -14,9 +11,7 @@ from __future__ import annotations
 
 import logging
 import os
-import subprocess
-import sys
-from collections.abc import MutableMapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,77 +20,16 @@ import numpy as np
 from .._atomic import atomic_path
 from ..errors import ResultsError
 from ..febio.xplt import PlotFile, PlotSurface
+from ..render import prepare_vtk_env, render_backend
 from ..topology import boundary_faces
 from .summary import is_cartilage, von_mises
 
-__all__ = ["RENDERER_ENV", "render_backend", "picture_von_mises", "picture_contact_pressure",
-           "picture_histogram", "write_pictures", "image_variance"]
+__all__ = ["picture_von_mises", "picture_contact_pressure", "picture_histogram",
+           "write_pictures"]
 
 logger = logging.getLogger(__name__)
 
-#: Environment variable forcing the renderer: ``pyvista`` or ``matplotlib``.
-RENDERER_ENV = "CARGEN_RENDERER"
-_BACKEND: str | None = None
 _VTK_CELL = {"tet4": 10, "hex8": 12, "penta6": 13, "pyra5": 14, "tet10": 24, "hex20": 25}
-_PROBE = """
-import pyvista
-pyvista.OFF_SCREEN = True
-p = pyvista.Plotter(off_screen=True, window_size=(64, 64))
-p.add_mesh(pyvista.Sphere())
-img = p.screenshot(return_img=True)
-p.close()
-assert img.std() > 0, "blank image"
-print("ok")
-"""
-
-
-def _prepare_vtk_env(env: MutableMapping[str, str]) -> MutableMapping[str, str]:
-    if not env.get("DISPLAY") and not env.get("WAYLAND_DISPLAY") and sys.platform.startswith(
-            "linux"):
-        env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    return env
-
-
-def render_backend() -> str:
-    """``"pyvista"`` when off-screen OpenGL rendering works here, else ``"matplotlib"``.
-
-    The answer is cached for the process; ``CARGEN_RENDERER`` overrides it.
-    """
-    global _BACKEND
-    forced = os.environ.get(RENDERER_ENV, "").strip().lower()
-    if forced in ("pyvista", "matplotlib"):
-        if forced == "pyvista":
-            _prepare_vtk_env(os.environ)
-        return forced
-    if _BACKEND is not None:
-        return _BACKEND
-    env = dict(_prepare_vtk_env(dict(os.environ)))
-    try:
-        proc = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
-                              timeout=120, check=False)
-        ok = proc.returncode == 0 and b"ok" in proc.stdout
-        why = proc.stderr.decode("utf-8", errors="replace").strip().splitlines()[-1:] if not ok \
-            else []
-    except (OSError, subprocess.SubprocessError) as exc:
-        ok, why = False, [str(exc)]
-    if ok:
-        _prepare_vtk_env(os.environ)
-        _BACKEND = "pyvista"
-    else:
-        logger.warning("pyvista cannot render off screen here (%s); drawing pictures with "
-                       "matplotlib instead. For OpenGL renderings install Mesa EGL "
-                       "(apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) or run under "
-                       "xvfb-run.", why[0] if why else "no OpenGL")
-        _BACKEND = "matplotlib"
-    return _BACKEND
-
-
-def image_variance(path: str | os.PathLike[str]) -> float:
-    """Pixel variance of a PNG (0 for a blank picture)."""
-    import matplotlib.image as mpimg
-
-    img = mpimg.imread(str(path))
-    return float(np.var(img[..., :3] if img.ndim == 3 else img))
 
 
 def _deformed(plot: PlotFile, state: int) -> np.ndarray:
@@ -130,7 +64,7 @@ def _title(name: str, quantity: str, plot: PlotFile, state: int) -> str:
 
 
 def _pv_render(mesh, scalars: str, title: str, bar: str, path: Path, clim) -> None:
-    _prepare_vtk_env(os.environ)  # read when the window is made
+    prepare_vtk_env(os.environ)  # read when the window is made
     import pyvista
 
     pyvista.OFF_SCREEN = True
