@@ -30,9 +30,10 @@ def main() -> int:
     from cargen_fe.cartilage.generate import generate_hip_cartilage
     from cargen_fe.io import read_surface
     from cargen_fe.meshing.bone import mesh_bone_detailed
-    from cargen_fe.meshing.hip import PART_NAMES, _load_direction
+    from cargen_fe.meshing.hip import _load_direction
     from cargen_fe.meshing.layered import layered_cartilage
     from cargen_fe.meshing.quality import quality_report
+    from cargen_fe.part import HIP_PART_OF as PART_NAMES
 
     t0 = time.perf_counter()
     femur, _ = read_surface(HIP / "lfemur.stl")
@@ -53,7 +54,7 @@ def main() -> int:
     for bone, c, kind in ((hip.femur, hip.femoral, "femur"), (hip.pelvis, hip.acetabular,
                                                               "pelvis")):
         t = time.perf_counter()
-        res = mesh_bone_detailed(bone, c.footprint, PART_NAMES[kind], kind=kind,
+        res = mesh_bone_detailed(bone, c.footprint, PART_NAMES[kind], anatomy=kind,
                                  load_direction=load_dir)
         dt = time.perf_counter() - t
         total += dt

@@ -5,8 +5,7 @@ The public API is re-exported here; see the README for the pipeline.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
+from ._version import __version__
 from .errors import (  # noqa: E402
     CargenError,
     CartilageError,

@@ -11,7 +11,22 @@ import numpy as np
 from .surface import check_faces, check_points
 from .topology import CELL_NODES, SUPPORTED_CELL_TYPES
 
-__all__ = ["Part"]
+__all__ = ["Part", "HIP_PARTS", "HIP_ROLES", "HIP_PART_OF", "FEMUR_BONE", "FEMUR_CART",
+           "PELVIS_CART", "PELVIS_BONE"]
+
+# The parts of a hip model (the one place their names are spelled): FEBio domain names.
+FEMUR_BONE = "femur_bone"
+FEMUR_CART = "femur_cart"
+PELVIS_CART = "pelvis_cart"
+PELVIS_BONE = "pelvis_bone"
+#: The four parts of a hip model, in the order they are meshed and written.
+HIP_PARTS = (FEMUR_BONE, FEMUR_CART, PELVIS_CART, PELVIS_BONE)
+#: The material role of each hip part.
+HIP_ROLES = {FEMUR_BONE: "bone", FEMUR_CART: "cartilage", PELVIS_CART: "cartilage",
+             PELVIS_BONE: "bone"}
+#: The part made of each bone and each cartilage.
+HIP_PART_OF = {"femur": FEMUR_BONE, "femoral": FEMUR_CART, "acetabular": PELVIS_CART,
+               "pelvis": PELVIS_BONE}
 
 
 @dataclass(frozen=True, eq=False)

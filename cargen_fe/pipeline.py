@@ -18,13 +18,25 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .cartilage.params import HipParams
+from .cartilage.params import HipParams, params_to_toml
 from .errors import CargenError, PipelineError
+from .febio.runner import febio_version, find_febio
+from .febio.scenario import Scenario, scenario_to_toml
+from .meshing.hip import HipMeshOptions
 from .provenance import Provenance, file_hash, tool_versions
+from .stages import (
+    CartilageOptions,
+    SolveOptions,
+    StageOutput,
+    cartilage_stage,
+    feb_stage,
+    mesh_stage,
+    solve_stage,
+)
 
 __all__ = ["PipelineOptions", "StageResult", "PipelineResult", "run_pipeline", "STAGES"]
 
@@ -53,36 +65,25 @@ class PipelineOptions:
         Cartilage parameters.
     units : str
         Units of the bone files (``auto``, ``mm``, ``cm``, ``m``).
-    backend : str
-        Bone mesher: ``tetgen`` or ``ftetwild``.
-    layers : int
-        Element layers through the cartilage.
-    cartilage_cell : str
-        ``penta6`` (wedges) or ``tet4``.
-    scenario : Path or None
-        Scenario TOML (default: hip stance).
-    scenario_overrides : dict
-        Values applied on top of the scenario (CLI flags).
+    mesh : HipMeshOptions
+        Meshing choices (bone mesher, cartilage layers and cell type, quality gate, the
+        mesher's time limit).
+    scenario : Scenario
+        The FEBio load case (default: the hip stance).
     solve : bool
         Run FEBio (when found) and summarise.
-    febio : str or None
-        FEBio executable.
-    timeout : float or None
-        FEBio time limit (s).
+    solver : SolveOptions
+        FEBio executable, FEBio's time limit, pictures.
     force : bool
         Redo every stage even if unchanged.
     """
 
     params: HipParams = field(default_factory=HipParams)
     units: str = "auto"
-    backend: str = "tetgen"
-    layers: int = 3
-    cartilage_cell: str = "penta6"
-    scenario: Path | None = None
-    scenario_overrides: dict[str, Any] = field(default_factory=dict)
+    mesh: HipMeshOptions = field(default_factory=HipMeshOptions)
+    scenario: Scenario = field(default_factory=Scenario)
     solve: bool = False
-    febio: str | None = None
-    timeout: float | None = None
+    solver: SolveOptions = field(default_factory=SolveOptions)
     force: bool = False
 
 
@@ -113,7 +114,7 @@ Progress = Callable[[str], None]
 
 
 def _run_stage(name: str, outdir: Path, inputs: list[Path], config: dict[str, Any],
-               func: Callable[[Path], tuple[list[Path], dict[str, Any]]], force: bool,
+               func: Callable[[Path], StageOutput], force: bool,
                progress: Progress) -> StageResult:
     folder = outdir / STAGES[name]
     hashes = {str(p): file_hash(p) for p in inputs}
@@ -131,21 +132,35 @@ def _run_stage(name: str, outdir: Path, inputs: list[Path], config: dict[str, An
         stale.unlink()  # a half-redone stage must not look finished
     t0 = time.perf_counter()
     try:
-        outputs, summary = func(folder)
+        out = func(folder)
     except CargenError as exc:
         raise PipelineError(name, str(exc), HINTS.get(name, ""), exc.exit_code) from exc
     seconds = time.perf_counter() - t0
-    rel = [str(Path(o).resolve().relative_to(folder.resolve())) for o in outputs]
-    Provenance(name, fp, hashes, config, versions, rel, summary, seconds,
+    rel = [str(Path(o).resolve().relative_to(folder.resolve())) for o in out.written]
+    Provenance(name, fp, hashes, config, versions, rel, out.summary, seconds,
                Provenance.now()).write(folder)
     progress(f"[{name}] done in {seconds:.1f} s -> {folder}/")
-    return StageResult(name, "ran", folder, seconds, summary, rel)
+    return StageResult(name, "ran", folder, seconds, out.summary, rel)
 
 
-def _params_config(params: HipParams) -> dict[str, Any]:
-    from .cartilage.params import params_to_toml
+def _mesh_config(m: HipMeshOptions) -> dict[str, Any]:
+    return {"backend": m.backend, "layers": m.layers, "cell": m.cell_type,
+            "grading": m.grading, "thresholds": asdict(m.thresholds)}
 
-    return {"params_toml": params_to_toml(params)}
+
+def _solve_progress(say: Progress) -> Callable[[float, float | None], None]:
+    """Lines like ``[solve] FEBio t = 0.35 of 1 (35%)``, at most every 10 %."""
+    last = [-1.0]
+
+    def on_time(t: float, final: float | None) -> None:
+        frac = t / final if final else None
+        if frac is not None and frac < 1.0 and frac - last[0] < 0.1:
+            return
+        last[0] = frac if frac is not None else last[0]
+        of = f" of {final:g} ({100 * frac:.0f}%)" if frac is not None else ""
+        say(f"[solve] FEBio t = {t:g}{of}")
+
+    return on_time
 
 
 def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
@@ -181,94 +196,51 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
     say = progress or (lambda s: log.info(s))
     res = PipelineResult(outdir)
     femur, pelvis = Path(femur), Path(pelvis)
-
-    # ------------------------------------------------------------------ cartilage
-    def cartilage(folder: Path):
-        from .cli.cartilage import run_cartilage_stage
-
-        hip, written = run_cartilage_stage(femur, pelvis, folder, opt.params, opt.units)
-        return written, hip.measures_dict()
+    folders = {k: outdir / v for k, v in STAGES.items()}
 
     for p in (femur, pelvis):
         if not p.is_file():
             raise PipelineError("cartilage", f"{p}: file not found", "check the path")
     res.stages["cartilage"] = _run_stage(
         "cartilage", outdir, [femur, pelvis],
-        {**_params_config(opt.params), "units": opt.units}, cartilage, opt.force, say)
+        {"params_toml": params_to_toml(opt.params), "units": opt.units},
+        lambda folder: cartilage_stage(femur, pelvis, folder,
+                                       CartilageOptions(opt.params, opt.units), progress=say),
+        opt.force, say)
     if stop_after == "cartilage":
         return res
-    cart_dir = outdir / STAGES["cartilage"]
-
-    # ------------------------------------------------------------------ mesh + quality gate
-    def mesh(folder: Path):
-        from .meshing.hip import mesh_hip_stage
-
-        return mesh_hip_stage(cart_dir, folder, backend=opt.backend, layers=opt.layers,
-                              cell_type=opt.cartilage_cell, progress=say)
 
     res.stages["mesh"] = _run_stage(
-        "mesh", outdir, [cart_dir / "cartilage.npz"],
-        {"backend": opt.backend, "layers": opt.layers, "cell": opt.cartilage_cell}, mesh,
+        "mesh", outdir, [folders["cartilage"] / "cartilage.npz"], _mesh_config(opt.mesh),
+        lambda folder: mesh_stage(folders["cartilage"], folder, opt.mesh, progress=say),
         opt.force, say)
     if stop_after == "mesh":
         return res
-    mesh_dir = outdir / STAGES["mesh"]
 
-    # ------------------------------------------------------------------ .feb
-    def feb(folder: Path):
-        from .febio.scenario import load_scenario
-        from .febio.writer import write_feb
-        from .meshing.store import read_parts
-
-        scenario = load_scenario(opt.scenario)
-        if opt.scenario_overrides:
-            from .febio.scenario import apply_overrides
-
-            scenario = apply_overrides(scenario, opt.scenario_overrides)
-        from .errors import ValidationError
-        from .febio.presolve import presolve_checks
-
-        parts = read_parts(mesh_dir)
-        findings = presolve_checks(parts, scenario)
-        errors = [f for f in findings if f.severity == "error"]
-        if errors:
-            raise ValidationError(f"{len(errors)} pre-solve check(s) failed: "
-                                  + "; ".join(str(e) for e in errors[:5]))
-        w = write_feb(parts, scenario, folder / "model.feb")
-        from .febio.scenario import write_scenario
-
-        sc = write_scenario(scenario, folder / "scenario.toml")
-        summary = {"feb": str(w.path), "nodes": w.n_nodes, "elements": w.n_elements,
-                   "sliding_primary": w.sliding_primary,
-                   "sliding_secondary": w.sliding_secondary,
-                   "warnings": [str(p) for p in w.warnings]
-                   + [str(f) for f in findings if f.severity == "warning"]}
-        return [w.path, sc], summary
-
-    feb_inputs = sorted(mesh_dir.glob("*.npz")) + ([opt.scenario] if opt.scenario else [])
     res.stages["feb"] = _run_stage(
-        "feb", outdir, feb_inputs, {"overrides": opt.scenario_overrides}, feb, opt.force, say)
+        "feb", outdir, sorted(folders["mesh"].glob("*.npz")),
+        {"scenario_toml": scenario_to_toml(opt.scenario)},
+        lambda folder: feb_stage(folders["mesh"], folder / "model.feb", opt.scenario),
+        opt.force, say)
     if stop_after == "feb" or not opt.solve:
         return res
-    feb_path = outdir / STAGES["feb"] / "model.feb"
-
-    # ------------------------------------------------------------------ solve + report
-    from .febio.runner import febio_version, find_febio
+    feb_path = folders["feb"] / "model.feb"
 
     try:
-        exe = find_febio(opt.febio)
+        exe = find_febio(opt.solver.febio)
     except CargenError as exc:
         res.notes.append(f"not solved: {exc}")
         say(f"[solve] skipped: {exc}")
         return res
+    solver = SolveOptions(str(exe), opt.solver.timeout, opt.solver.pictures, opt.solver.vtu,
+                          opt.solver.renderer)
 
-    def solve(folder: Path):
-        from .results.report import solve_and_report
-
-        return solve_and_report(feb_path, folder, febio=str(exe), timeout=opt.timeout,
-                                progress=say)
+    def solve(folder: Path) -> StageOutput:
+        out = solve_stage(feb_path, folder, solver, progress=_solve_progress(say))
+        say(f"[solve] {out.summary['message']}")
+        return out
 
     res.stages["solve"] = _run_stage(
         "solve", outdir, [feb_path], {"febio": febio_version(str(exe)) or str(exe),
-                                      "timeout": opt.timeout}, solve, opt.force, say)
+                                      "timeout": opt.solver.timeout}, solve, opt.force, say)
     return res

@@ -34,7 +34,7 @@ def tool_versions() -> dict[str, str]:
     """Versions of cargen_fe and the libraries whose output it depends on."""
     from importlib.metadata import PackageNotFoundError, version
 
-    from . import __version__
+    from ._version import __version__
 
     out = {"cargen_fe": __version__, "python": platform.python_version()}
     for name in ("numpy", "scipy", "libigl", "tetgen", "pytetwild", "meshio", "lxml"):

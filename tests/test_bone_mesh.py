@@ -45,7 +45,7 @@ def head_cap(s: Surface, z: float = 12.0) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def femur_mesh(femur):
-    return mesh_bone_detailed(femur, head_cap(femur), "femur_bone", kind="femur")
+    return mesh_bone_detailed(femur, head_cap(femur), "femur_bone", anatomy="femur")
 
 
 def test_footprint_is_the_bone_faces_bit_for_bit(femur, femur_mesh):
@@ -81,7 +81,7 @@ def test_bone_mesh_quality_and_fixed_set(femur_mesh):
 
 def test_pelvis_load_set(pelvis):
     cap = np.flatnonzero(np.linalg.norm(pelvis.face_centroids, axis=1) < 27)  # the socket
-    part = mesh_bone(pelvis, cap, "pelvis_bone", kind="pelvis", repair=False)
+    part = mesh_bone(pelvis, cap, "pelvis_bone", anatomy="pelvis", repair=False)
     load = part.node_sets["load"]
     z = part.points[:, 2]
     assert len(load) > 10 and z[load].min() >= z.max() - 5.0 - 1e-9

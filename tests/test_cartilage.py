@@ -12,6 +12,7 @@ from helpers import phantom, phantom_cartilage
 from cargen_fe.cartilage.generate import generate_hip_cartilage
 from cargen_fe.cartilage.interface import interface_violations
 from cargen_fe.cartilage.params import HipParams, load_params, params_to_toml
+from cargen_fe.config import override
 from cargen_fe.errors import CartilageError, InputError
 from cargen_fe.geometry.distance import SurfaceDistance
 from cargen_fe.geometry.intersect import intersecting_pairs, self_intersections
@@ -97,7 +98,7 @@ def test_violation_detector_finds_a_planted_overlap():
 
 def test_clearance_is_kept():
     ph = phantom(2.0)
-    p = HipParams().override("interface", clearance=0.2)
+    p = override(HipParams(), {"interface.clearance": 0.2})
     hip = generate_hip_cartilage(ph.femur, ph.pelvis, p)
     d, _, _ = SurfaceDistance(hip.acetabular.top_surface)(hip.femoral.top_points)
     assert d.min() >= 0.2 * (1 - 1e-6)
@@ -138,10 +139,10 @@ def test_femoral_cartilage_is_a_ring_around_the_fovea():
 
 def test_empty_step_is_named():
     ph = phantom(2.0)
-    p = HipParams().override("femoral", delta=1.0)
+    p = override(HipParams(), {"femoral.delta": 1.0})
     with pytest.raises(CartilageError, match="distance filtering.*1.0 mm.*closest"):
         generate_hip_cartilage(ph.femur, ph.pelvis, p)
-    p = HipParams().override("acetabular", extrusion_trim_width=60.0)
+    p = override(HipParams(), {"acetabular.extrusion_trim_width": 60.0})
     with pytest.raises(CartilageError, match="extrusion trimming"):
         generate_hip_cartilage(ph.femur, ph.pelvis, p)
 
@@ -154,7 +155,7 @@ def test_overlapping_bones_are_refused():
 
 
 def test_params_toml_round_trip(tmp_path):
-    p = HipParams().override("femoral", delta=4.5, kappa_max=float("inf"))
+    p = override(HipParams(), {"femoral.delta": 4.5, "femoral.kappa_max": float("inf")})
     path = tmp_path / "p.toml"
     path.write_text(params_to_toml(p))
     assert load_params(path) == p
@@ -165,5 +166,5 @@ def test_params_toml_round_trip(tmp_path):
     with pytest.raises(InputError, match="TOML"):
         load_params(path)
     with pytest.raises(InputError, match="positive"):
-        HipParams().override("femoral", delta=-1)
+        override(HipParams(), {"femoral.delta": -1})
     assert dataclasses.asdict(HipParams())["femoral"]["delta"] == 4.2

@@ -150,10 +150,11 @@ def test_mesh_writes_four_passing_parts(cartilage_dir, tmp_path, capsys):
 
 
 def test_mesh_round_trip_is_exact(cartilage_dir, tmp_path):
-    from cargen_fe.meshing.hip import load_hip_inputs, mesh_hip
+    from cargen_fe.cartilage.store import read_cartilage_dir
+    from cargen_fe.meshing.hip import mesh_hip
     from cargen_fe.meshing.store import read_parts, write_parts
 
-    hm = mesh_hip(load_hip_inputs(cartilage_dir))
+    hm = mesh_hip(read_cartilage_dir(cartilage_dir))
     write_parts(tmp_path, hm.parts, hm.reports, vtu=False)
     back = read_parts(tmp_path)
     for a, b in zip(hm.parts, back, strict=True):

@@ -6,14 +6,13 @@ import dataclasses
 import os
 import re
 import subprocess
-import sys
-import types
 from pathlib import Path
 
 import numpy as np
 import pytest
 from lxml import etree
 
+from cargen_fe.config import override
 from cargen_fe.errors import InputError, ValidationError
 from cargen_fe.febio import writer
 from cargen_fe.febio.presolve import (
@@ -24,7 +23,7 @@ from cargen_fe.febio.presolve import (
     presolve_checks,
 )
 from cargen_fe.febio.reader import read_feb_parts
-from cargen_fe.febio.scenario import Scenario, apply_overrides
+from cargen_fe.febio.scenario import Scenario
 from cargen_fe.febio.validate import feb_schema, validate_feb
 from cargen_fe.febio.writer import blocks_parts, logfile_names, write_feb
 from cargen_fe.part import Part
@@ -163,7 +162,7 @@ def test_names_contacts_and_boundary(tmp_path):
 
 
 def test_scenario_choices_reach_the_file(tmp_path):
-    s = apply_overrides(Scenario(), {
+    s = override(Scenario(), {
         "materials.model": "isotropic-elastic", "tied.type": "tied-facet-on-facet",
         "sliding.type": "sliding-facet-on-facet", "load.displacement": 0.5,
         "load.direction": [1.0, 1.0, 0.0], "solver.qn_method": "full Newton"})
@@ -192,7 +191,7 @@ def test_auto_primary_is_the_smaller_articulating_surface():
     top = fc.surfaces["top"][: len(fc.surfaces["top"]) // 2]
     parts["femur_cart"] = _replace(fc, surfaces={**fc.surfaces, "top": top})
     assert writer.sliding_pair(parts, Scenario())[0] == "femur_cart"
-    forced = apply_overrides(Scenario(), {"sliding.primary": "pelvis_cart"})
+    forced = override(Scenario(), {"sliding.primary": "pelvis_cart"})
     assert writer.sliding_pair(parts, forced)[0] == "pelvis_cart"
 
 
@@ -238,7 +237,7 @@ def test_presolve_clean_model_has_only_the_displacement_warning():
     assert [f.rule for f in findings] == ["displacement"]
     assert findings[0].severity == "warning"
     assert "33 %" in findings[0].message and "3.00 mm" in findings[0].message
-    small = apply_overrides(Scenario(), {"load.displacement": 0.2})
+    small = override(Scenario(), {"load.displacement": 0.2})
     assert presolve_checks(blocks_parts(), small) == []
 
 
@@ -285,18 +284,20 @@ def test_presolve_finds_penetration():
 
 
 # ---------------------------------------------------------------------------- CLI
-def _fake_store(monkeypatch, parts):
-    mod = types.ModuleType("cargen_fe.meshing.store")
-    mod.read_parts = lambda mesh_dir: list(parts)
-    monkeypatch.setitem(sys.modules, "cargen_fe.meshing.store", mod)
+def _mesh_dir(folder, parts):
+    """A mesh folder written by the meshing stage's store."""
+    from cargen_fe.meshing.store import write_parts
+
+    write_parts(folder, parts, vtu=False)
+    return folder
 
 
 def test_cli_feb_writes_model_and_scenario(tmp_path, monkeypatch, capsys):
     from cargen_fe.cli import main
 
-    _fake_store(monkeypatch, blocks_parts())
+    mesh = _mesh_dir(tmp_path / "mesh", blocks_parts())
     out = tmp_path / "out" / "model.feb"
-    code = main(["feb", str(tmp_path), "-o", str(out), "--displacement", "0.3",
+    code = main(["feb", str(mesh), "-o", str(out), "--displacement", "0.3",
                  "--direction", "0", "0", "-2", "--material", "isotropic-elastic",
                  "--tied", "tied-facet-on-facet", "--sliding", "sliding-facet-on-facet"])
     assert code == 0
@@ -319,12 +320,12 @@ def test_cli_feb_refuses_inverted_mesh(tmp_path, monkeypatch, capsys):
     cells = fc.cells.copy()
     cells[0] = cells[0][[1, 0, 2, 3]]
     parts[1] = _replace(fc, cells=cells)
-    _fake_store(monkeypatch, parts)
+    mesh = _mesh_dir(tmp_path / "mesh", parts)
     out = tmp_path / "model.feb"
-    assert main(["feb", str(tmp_path), "-o", str(out)]) == 1
+    assert main(["feb", str(mesh), "-o", str(out)]) == 1
     assert not out.exists()
     assert "pre-solve" in capsys.readouterr().out
-    assert main(["feb", str(tmp_path), "-o", str(out), "--force", "-q"]) == 1
+    assert main(["feb", str(mesh), "-o", str(out), "--force", "-q"]) == 1
     assert out.exists()
 
 
@@ -374,7 +375,7 @@ def _last_block(path: Path) -> np.ndarray:
 
 @pytest.mark.needs_febio
 def test_febio_solves_the_written_blocks(tmp_path):
-    s = apply_overrides(Scenario(), {"load.displacement": 0.2, "control.time_steps": 10,
+    s = override(Scenario(), {"load.displacement": 0.2, "control.time_steps": 10,
                                      "control.dtmax": 0.1})
     _solve(tmp_path, blocks_parts(), s, "blocks")
     assert (tmp_path / "blocks_reaction.txt").is_file()

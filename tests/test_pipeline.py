@@ -7,7 +7,9 @@ import json
 import pytest
 from helpers import phantom
 
+from cargen_fe.cartilage.params import HipParams
 from cargen_fe.cli import main
+from cargen_fe.config import override
 from cargen_fe.errors import MeshingError, PipelineError
 from cargen_fe.io import write_surface
 from cargen_fe.pipeline import PipelineOptions, run_pipeline
@@ -39,7 +41,7 @@ def test_pipeline_end_to_end_and_resume(tmp_path, bones):
     assert again.stages["cartilage"].summary == res.stages["cartilage"].summary
 
     # a changed parameter reruns the cartilage stage and, as its output changed, the rest
-    p = PipelineOptions(params=PipelineOptions().params.override("femoral", trim_width=3.0))
+    p = PipelineOptions(params=override(HipParams(), {"femoral.trim_width": 3.0}))
     third = run_pipeline(*bones, out, p)
     assert third.stages["cartilage"].status == "ran"
     assert third.stages["cartilage"].summary != res.stages["cartilage"].summary
@@ -54,12 +56,12 @@ def test_failure_in_a_middle_stage_keeps_earlier_outputs(tmp_path, bones, monkey
     run_pipeline(*bones, out, PipelineOptions(), stop_after="cartilage")
     before = {p.name: p.stat().st_mtime_ns for p in (out / "1_cartilage").iterdir()}
 
-    import cargen_fe.meshing.hip as mh
+    import cargen_fe.pipeline as pl
 
     def boom(*a, **k):
         raise MeshingError("femur_bone: TetGen crashed (injected)")
 
-    monkeypatch.setattr(mh, "mesh_hip_stage", boom)
+    monkeypatch.setattr(pl, "mesh_stage", boom)
     with pytest.raises(PipelineError) as exc:
         run_pipeline(*bones, out, PipelineOptions())
     assert exc.value.stage == "mesh" and "injected" in str(exc.value)

@@ -8,23 +8,22 @@ import sys
 
 import pytest
 
+from cargen_fe.config import load_toml_overrides, override
 from cargen_fe.errors import InputError
 from cargen_fe.febio.scenario import (
     Load,
     Materials,
     Scenario,
-    apply_overrides,
     load_scenario,
     normalize_material_model,
-    scenario_from_dict,
     scenario_to_toml,
     write_scenario,
 )
 
 if sys.version_info >= (3, 11):
-    import tomllib
+    pass
 else:  # pragma: no cover
-    import tomli as tomllib
+    pass
 
 
 def test_defaults_are_the_hip_stance():
@@ -44,13 +43,13 @@ def test_shipped_toml_equals_the_defaults():
 
 
 def test_toml_round_trip(tmp_path):
-    s = apply_overrides(Scenario(), {
+    s = override(Scenario(), {
         "materials.model": "isotropic elastic", "load.displacement": 0.25,
         "load.direction": [1.0, 2.0, -2.0], "sliding.two_pass": True,
         "tied.type": "tied-facet-on-facet", "control.time_steps": 12, "name": "custom"})
     path = write_scenario(s, tmp_path / "s.toml")
     assert load_scenario(path) == s
-    assert scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
+    assert override(Scenario(), load_toml_overrides(text=scenario_to_toml(s))) == s
 
 
 def test_partial_file_keeps_other_defaults(tmp_path):
@@ -65,7 +64,7 @@ def test_partial_file_keeps_other_defaults(tmp_path):
 
 @pytest.mark.parametrize("text, match", [
     ("[load]\nspeed = 1\n", "unknown key"),
-    ("[loads]\ndisplacement = 1\n", "unknown table"),
+    ("[loads]\ndisplacement = 1\n", "unknown section"),
     ("[load]\ndisplacement = -1\n", "displacement"),
     ("[load]\ndirection = [0, 0, 0]\n", "zero vector"),
     ("[materials]\ncartilage_v = 0.5\n", "Poisson"),
@@ -85,7 +84,7 @@ def test_bad_values_are_rejected_with_names(tmp_path, text, match):
 
 
 def test_missing_file_is_an_input_error(tmp_path):
-    with pytest.raises(InputError, match="cannot read"):
+    with pytest.raises(InputError, match="not found"):
         load_scenario(tmp_path / "nope.toml")
 
 
@@ -102,10 +101,10 @@ def test_direction_is_normalised():
 
 
 def test_overrides_reject_unknown_keys():
-    with pytest.raises(InputError, match="TABLE.KEY"):
-        apply_overrides(Scenario(), {"displacement": 1.0})
-    with pytest.raises(InputError, match="unknown table"):
-        apply_overrides(Scenario(), {"loads.displacement": 1.0})
+    with pytest.raises(InputError, match="SECTION.KEY"):
+        override(Scenario(), {"displacement": 1.0})
+    with pytest.raises(InputError, match="unknown section"):
+        override(Scenario(), {"loads.displacement": 1.0})
 
 
 def test_scenario_is_frozen():

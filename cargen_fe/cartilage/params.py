@@ -15,20 +15,38 @@ from __future__ import annotations
 
 import math
 import os
-import sys
-from dataclasses import asdict, dataclass, field, fields, replace
-from pathlib import Path
-from typing import Any
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, ClassVar
 
+from ..config import load_toml_overrides, override, to_toml
 from ..errors import InputError
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
 __all__ = ["FemoralParams", "AcetabularParams", "InterfaceParams", "HipParams",
-           "load_params", "params_to_toml"]
+           "load_params", "params_to_toml", "SECTIONS"]
+
+_POSITIVE = {"delta", "curvature_radius", "thickness_factor", "growth_limit"}
+_NON_NEGATIVE = {"trim_width", "extrusion_trim_width", "rim_thickness", "clearance",
+                 "contact_tolerance"}
+
+
+def _check(obj: Any) -> None:
+    """Range checks shared by the parameter sections (raise InputError naming the value)."""
+    section = obj.SECTION
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        where = f"parameter {section}.{f.name}"
+        if isinstance(v, float) and math.isnan(v):
+            raise InputError(f"{where} is NaN")
+        if f.name in _POSITIVE and v <= 0:
+            raise InputError(f"{where} must be positive, got {v}")
+        if f.name in _NON_NEGATIVE and v < 0:
+            raise InputError(f"{where} must be >= 0, got {v}")
+        if f.name == "blend_order" and v not in (1, 2, 3):
+            raise InputError(f"{where} must be 1, 2 or 3, got {v}")
+        if f.name == "curvature_measure" and v not in ("mean", "gaussian", "max", "min"):
+            raise InputError(f"{where} must be mean, gaussian, max or min, got {v!r}")
+        if f.name == "max_iterations" and v < 1:
+            raise InputError(f"{where} must be at least 1, got {v}")
 
 
 @dataclass(frozen=True)
@@ -62,6 +80,8 @@ class FemoralParams:
         volumetric meshes have no slivers there.
     """
 
+    SECTION: ClassVar[str] = "femoral"
+
     delta: float = 4.2
     trim_width: float = 5.0
     curvature_radius: float = 18.0
@@ -72,6 +92,9 @@ class FemoralParams:
     thickness_factor: float = 0.5
     blend_order: int = 2
     rim_thickness: float = 0.1
+
+    def __post_init__(self) -> None:
+        _check(self)
 
 
 @dataclass(frozen=True)
@@ -92,12 +115,17 @@ class AcetabularParams:
         As for :class:`FemoralParams`.
     """
 
+    SECTION: ClassVar[str] = "acetabular"
+
     delta: float = 3.0
     trim_width: float = 0.0
     extrusion_trim_width: float = 1.5
     thickness_factor: float = 0.5
     blend_order: int = 2
     rim_thickness: float = 0.1
+
+    def __post_init__(self) -> None:
+        _check(self)
 
 
 @dataclass(frozen=True)
@@ -116,112 +144,47 @@ class InterfaceParams:
         Rounds of the exact triangle-level check and fix.
     """
 
+    SECTION: ClassVar[str] = "interface"
+
     clearance: float = 0.0
     contact_tolerance: float = 0.1
     max_iterations: int = 30
 
+    def __post_init__(self) -> None:
+        _check(self)
+
 
 @dataclass(frozen=True)
 class HipParams:
-    """All parameters of hip cartilage generation."""
+    """All parameters of hip cartilage generation (change them with
+    :func:`cargen_fe.config.override`, e.g. ``override(HipParams(), {"femoral.delta": 4.5})``)."""
 
     femoral: FemoralParams = field(default_factory=FemoralParams)
     acetabular: AcetabularParams = field(default_factory=AcetabularParams)
     interface: InterfaceParams = field(default_factory=InterfaceParams)
 
-    def override(self, section: str, **values: Any) -> HipParams:
-        """Return a copy with values of one section replaced (``"femoral"`` etc.)."""
-        cur = getattr(self, section)
-        return replace(self, **{section: _replace_checked(cur, section, values)})
-
     def to_dict(self) -> dict[str, dict[str, Any]]:
         return {f.name: asdict(getattr(self, f.name)) for f in fields(self)}
 
 
-def _replace_checked(obj: Any, section: str, values: dict[str, Any]) -> Any:
-    known = {f.name: f for f in fields(obj)}
-    clean = {}
-    for k, v in values.items():
-        if k not in known:
-            raise InputError(f"unknown parameter {section}.{k}; known: {', '.join(known)}")
-        default = getattr(obj, k)
-        try:
-            if isinstance(default, bool):
-                v = bool(v)
-            elif isinstance(default, int):
-                v = int(v)
-            elif isinstance(default, float):
-                v = float(v)
-            else:
-                v = str(v)
-        except (TypeError, ValueError):
-            raise InputError(f"parameter {section}.{k}: cannot use {v!r}") from None
-        clean[k] = v
-    new = replace(obj, **clean)
-    _validate(new, section)
-    return new
-
-
-def _validate(obj: Any, section: str) -> None:
-    for f in fields(obj):
-        v = getattr(obj, f.name)
-        if isinstance(v, float) and math.isnan(v):
-            raise InputError(f"parameter {section}.{f.name} is NaN")
-        if f.name in {"delta", "curvature_radius", "thickness_factor", "growth_limit"} and v <= 0:
-            raise InputError(f"parameter {section}.{f.name} must be positive, got {v}")
-        if f.name in {"trim_width", "extrusion_trim_width", "rim_thickness", "clearance",
-                      "contact_tolerance"} and v < 0:
-            raise InputError(f"parameter {section}.{f.name} must be >= 0, got {v}")
-        if f.name == "blend_order" and v not in (1, 2, 3):
-            raise InputError(f"parameter {section}.blend_order must be 1, 2 or 3, got {v}")
-        if f.name == "curvature_measure" and v not in ("mean", "gaussian", "max", "min"):
-            raise InputError(f"parameter {section}.curvature_measure must be mean, gaussian, "
-                             f"max or min, got {v!r}")
+#: The parameter sections (``--set`` keys starting with one of these are parameters).
+SECTIONS = tuple(f.name for f in fields(HipParams))
 
 
 def load_params(path: str | os.PathLike[str] | None = None, base: HipParams | None = None
                 ) -> HipParams:
     """Read parameters from a TOML file with ``[femoral]``, ``[acetabular]``, ``[interface]``
-    tables; missing values keep their defaults."""
+    tables; missing values keep those of ``base`` (default: the defaults)."""
     params = base or HipParams()
     if path is None:
         return params
-    path = Path(path)
+    values = load_toml_overrides(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{path}: parameter file not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
-    for section, values in data.items():
-        if section not in {"femoral", "acetabular", "interface"}:
-            raise InputError(f"{path}: unknown section [{section}]; use [femoral], "
-                             "[acetabular] or [interface]")
-        if not isinstance(values, dict):
-            raise InputError(f"{path}: {section} must be a table")
-        try:
-            params = params.override(section, **values)
-        except InputError as exc:
-            raise InputError(f"{path}: {exc}") from None
-    return params
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, int):
-        return str(v)
-    return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return override(params, values, what="parameter")
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
 
 
 def params_to_toml(params: HipParams) -> str:
     """The parameters as TOML text (loadable with :func:`load_params`)."""
-    lines = ["# cargen_fe cartilage parameters (mm, 1/mm)"]
-    for section, values in params.to_dict().items():
-        lines.append(f"\n[{section}]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in values.items()]
-    return "\n".join(lines) + "\n"
+    return to_toml(params, "cargen_fe cartilage parameters (mm, 1/mm)")

@@ -1,4 +1,4 @@
-"""Helpers shared by the subcommand modules (output, parameters)."""
+"""Helpers shared by the subcommand modules: output, parameter and scenario flags."""
 
 from __future__ import annotations
 
@@ -8,10 +8,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..cartilage.params import SECTIONS as PARAM_SECTIONS
 from ..cartilage.params import HipParams, load_params
+from ..config import override, parse_assignment, sections
 from ..errors import InputError
+from ..febio.scenario import Scenario, load_scenario
 
-__all__ = ["add_output_flags", "add_param_flags", "params_from_args", "emit", "say"]
+__all__ = ["add_output_flags", "add_param_flags", "add_scenario_flags", "params_from_args",
+           "scenario_from_args", "emit", "say"]
+
+#: Scenario tables a ``--set`` may name (``load.displacement=0.5``).
+SCENARIO_SECTIONS = tuple(sections(Scenario()))
 
 
 def add_output_flags(p: argparse.ArgumentParser) -> None:
@@ -21,32 +28,78 @@ def add_output_flags(p: argparse.ArgumentParser) -> None:
                    help="print only warnings and errors")
 
 
-def add_param_flags(p: argparse.ArgumentParser) -> None:
+def add_param_flags(p: argparse.ArgumentParser, *, scenario: bool = False) -> None:
+    """``--params``, ``--set`` and ``--units``; with ``scenario`` ``--set`` also takes
+    scenario keys."""
     p.add_argument("--params", metavar="FILE", type=Path,
                    help="TOML file with [femoral], [acetabular], [interface] tables; missing "
                         "values keep the defaults (see README, 'Parameters')")
-    p.add_argument("--set", metavar="SECTION.NAME=VALUE", action="append", default=[],
-                   help="override one parameter, e.g. --set femoral.delta=4.5 "
-                        "(repeatable; applied after --params)")
+    also = (" or a scenario value, e.g. --set load.displacement=0.5" if scenario else "")
+    p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
+                   help="override one parameter, e.g. --set femoral.delta=4.5" + also
+                        + " (repeatable; applied after the files)")
     p.add_argument("--units", choices=["auto", "mm", "cm", "m"], default="auto",
                    help="units of the bone files (default: auto = mm, or metres with a "
                         "warning when a bone is smaller than 1 unit across)")
 
 
-def params_from_args(args: argparse.Namespace) -> HipParams:
+def _sets(args: argparse.Namespace, allowed: tuple[str, ...]) -> dict[str, dict[str, str]]:
+    """The ``--set`` values grouped by owner: ``{"params": {...}, "scenario": {...}}``."""
+    out: dict[str, dict[str, str]] = {"params": {}, "scenario": {}}
+    for item in getattr(args, "set", None) or []:
+        key, value = parse_assignment(item)
+        section = key.split(".", 1)[0]
+        if section in PARAM_SECTIONS and "params" in allowed:
+            out["params"][key] = value
+        elif section in SCENARIO_SECTIONS and "scenario" in allowed:
+            out["scenario"][key] = value
+        else:
+            known = [*(PARAM_SECTIONS if "params" in allowed else ()),
+                     *(SCENARIO_SECTIONS if "scenario" in allowed else ())]
+            raise InputError(f"--set {item!r}: unknown section {section!r}; use one of "
+                             f"{', '.join(known)}")
+    return out
+
+
+def params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("params",)
+                     ) -> HipParams:
+    """The cartilage parameters: defaults, then ``--params FILE``, then ``--set``."""
     params = load_params(getattr(args, "params", None))
-    for item in getattr(args, "set", []) or []:
-        if "=" not in item or "." not in item.split("=", 1)[0]:
-            raise InputError(f"--set {item!r}: use SECTION.NAME=VALUE, e.g. femoral.delta=4.5")
-        key, value = item.split("=", 1)
-        section, name = key.split(".", 1)
-        if section not in ("femoral", "acetabular", "interface"):
-            raise InputError(f"--set {item!r}: section must be femoral, acetabular or interface")
-        v: Any = value
-        if value.lower() in ("inf", "+inf", "-inf"):
-            v = float(value)
-        params = params.override(section, **{name: v})
-    return params
+    return override(params, _sets(args, allowed)["params"], what="parameter")
+
+
+def add_scenario_flags(p: argparse.ArgumentParser) -> None:
+    """The scenario options shared by ``feb``, ``run`` and ``demo``."""
+    p.add_argument("--scenario", type=Path, metavar="FILE",
+                   help="scenario TOML; missing values keep the hip-stance defaults")
+    p.add_argument("--displacement", type=float, metavar="MM",
+                   help="pelvis displacement toward the femur in mm (default 1)")
+    p.add_argument("--direction", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="direction of the pelvis displacement (default 0 0 -1)")
+    p.add_argument("--material", choices=["neo-hookean", "isotropic-elastic"],
+                   help="material model of bone and cartilage (default neo-hookean)")
+    p.add_argument("--tied", choices=["tied-elastic", "tied-facet-on-facet"],
+                   help="bone-cartilage contact (default tied-elastic)")
+    p.add_argument("--sliding", choices=["sliding-elastic", "sliding-facet-on-facet"],
+                   help="cartilage-cartilage contact (default sliding-elastic)")
+
+
+def scenario_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("scenario",)
+                       ) -> Scenario:
+    """The scenario: defaults, then ``--scenario FILE``, then the named flags, then ``--set``."""
+    values: dict[str, Any] = {}
+    if args.displacement is not None:
+        values["load.displacement"] = args.displacement
+    if args.direction is not None:
+        values["load.direction"] = list(args.direction)
+    if args.material is not None:
+        values["materials.model"] = args.material
+    if args.tied is not None:
+        values["tied.type"] = args.tied
+    if args.sliding is not None:
+        values["sliding.type"] = args.sliding
+    values.update(_sets(args, allowed)["scenario"])
+    return override(load_scenario(args.scenario), values, what="scenario")
 
 
 def emit(args: argparse.Namespace, summary: dict, text: str) -> None:

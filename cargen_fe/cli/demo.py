@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ._common import add_output_flags, emit, say
-from .run import add_pipeline_flags, summary_table
+from .run import add_pipeline_flags, exit_code, summary_table
 
 HELP = "run the whole pipeline on the built-in synthetic hip phantom"
 
@@ -19,6 +19,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    metavar="OUTDIR", help="output folder (default ./cargen-demo)")
     p.add_argument("--edge", type=float, default=2.5,
                    help="phantom triangle edge length in mm (default 2.5)")
+    p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
+                   help="override one parameter or scenario value, e.g. --set "
+                        "femoral.delta=4.5 or --set load.displacement=0.5 (repeatable)")
     add_pipeline_flags(p)
     add_output_flags(p)
     p.set_defaults(solve=None)
@@ -44,6 +47,7 @@ def _write_if_changed(path: Path, surface) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..errors import CargenError
     from ..febio.runner import find_febio
     from ..phantom import hip_phantom
     from ..pipeline import PipelineOptions, run_pipeline
@@ -57,12 +61,11 @@ def run(args: argparse.Namespace) -> int:
     say(args, f"phantom hip written to {inp}/ ({ph.femur.n_faces} + {ph.pelvis.n_faces} "
               "triangles)")
     args.params = None
-    args.set = []
     args.units = "mm"
     try:
         find_febio(args.febio)
         have_febio = True
-    except Exception:
+    except CargenError:
         have_febio = False
     args.solve = have_febio if not args.solve else True
     opts: PipelineOptions = options_from_args(args)
@@ -74,7 +77,4 @@ def run(args: argparse.Namespace) -> int:
                  "from github.com/febiosoftware/FEBio), then set FEBIO_PATH or pass --febio "
                  "PATH, and rerun this command.")
     emit(args, result.to_dict(), text)
-    solve = result.stages.get("solve")
-    if solve is not None and solve.summary.get("status") not in (None, "normal"):
-        return 1
-    return 0
+    return exit_code(result)

@@ -70,27 +70,24 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..meshing.hip import mesh_hip_stage
+    from ..meshing.hip import HipMeshOptions
+    from ..stages import mesh_stage
 
-    th = thresholds_from_args(args)
+    opt = HipMeshOptions(backend=args.backend, layers=args.layers, cell_type=args.cell,
+                         timeout=args.timeout, thresholds=thresholds_from_args(args))
     say(args, f"meshing {args.cartilage_dir} -> {args.output} ({args.backend}, "
               f"{args.layers} x {args.cell}) ...")
     try:
-        written, summary = mesh_hip_stage(
-            args.cartilage_dir, args.output, backend=args.backend, layers=args.layers,
-            cell_type=args.cell, thresholds=th, timeout=args.timeout,
-            histograms=not args.no_histograms, progress=lambda s: say(args, s))
-        failed = None
+        out = mesh_stage(args.cartilage_dir, args.output, opt,
+                         histograms=not args.no_histograms, progress=lambda s: say(args, s))
     except QualityError as exc:
-        failed = exc
-        written, summary = [], {"error": str(exc)}
-    table = (args.output / "quality.txt")
-    text = table.read_text(encoding="utf-8") if table.exists() else ""
-    if failed is not None:
-        summary["passed"] = False
-        emit(args, summary, text + f"\nquality gate FAILED:\n{failed}")
+        table = args.output / "quality.txt"
+        text = table.read_text(encoding="utf-8") if table.exists() else ""
+        emit(args, {"error": str(exc), "passed": False},
+             text + f"\nquality gate FAILED:\n{exc}")
         return EXIT_FAILED
-    lines = [text.rstrip(), f"wrote {len(written)} files to {args.output}/ in "
-                            f"{summary.get('seconds', 0):.1f} s; quality gate passed"]
-    emit(args, {**summary, "files": [str(p) for p in written]}, "\n".join(lines))
+    text = (args.output / "quality.txt").read_text(encoding="utf-8")
+    lines = [text.rstrip(), f"wrote {len(out.written)} files to {args.output}/ in "
+                            f"{out.summary.get('seconds', 0):.1f} s; quality gate passed"]
+    emit(args, {**out.summary, "files": [str(p) for p in out.written]}, "\n".join(lines))
     return 0

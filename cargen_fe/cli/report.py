@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 
 from ..febio.runner import EXIT_CODES
-from ..results.locate import load_results
-from ..results.outputs import Outputs, summarise_results, write_outputs
 from ..results.summary import ResultsSummary
 from ..results.tables import format_table, summary_json
 
@@ -54,30 +53,31 @@ def exit_code_for(summary: ResultsSummary) -> int:
     return int(summary.run.get("exit_code", EXIT_CODES.get(summary.status, 1)))
 
 
-def emit(summary: ResultsSummary, outputs: Outputs | None, args: argparse.Namespace) -> None:
-    """Print the JSON or the table (nothing with ``--quiet``)."""
+def emit(summary: ResultsSummary, outputs: Mapping | None, args: argparse.Namespace) -> None:
+    """Print the JSON or the table (nothing with ``--quiet``); ``outputs`` as in
+    :meth:`cargen_fe.results.outputs.Outputs.to_dict`."""
     if args.json:
-        extra = {"outputs": outputs.to_dict()} if outputs is not None else None
+        extra = {"outputs": dict(outputs)} if outputs is not None else None
         sys.stdout.write(summary_json(summary, extra))
         return
     if args.quiet:
         return
     sys.stdout.write(format_table(summary))
     if outputs is not None:
-        sys.stdout.write(f"\nsummary: {outputs.json}\n         {outputs.csv}\n")
-        for pic in outputs.pictures:
+        sys.stdout.write(f"\nsummary: {outputs['json']}\n         {outputs['csv']}\n")
+        for pic in outputs["pictures"]:
             sys.stdout.write(f"picture: {pic}\n")
-        if outputs.vtu:
-            sys.stdout.write(f"vtu:     {len(outputs.vtu)} files, {outputs.vtu[-1]}\n")
-        for err in outputs.errors:
+        if outputs["vtu"]:
+            sys.stdout.write(f"vtu:     {len(outputs['vtu'])} files, {outputs['vtu'][-1]}\n")
+        for err in outputs["errors"]:
             sys.stdout.write(f"warning: {err}\n")
 
 
 def run(args: argparse.Namespace) -> int:
-    rs = load_results(args.path)
-    summary = summarise_results(rs)
-    outdir = args.outdir or rs.folder
-    outputs = write_outputs(summary, rs, outdir, pictures=args.pictures, vtu=args.vtu,
-                            renderer=None if args.renderer == "auto" else args.renderer)
-    emit(summary, outputs, args)
-    return exit_code_for(summary)
+    from ..stages import SolveOptions, report_stage
+
+    opt = SolveOptions(pictures=args.pictures, vtu=args.vtu,
+                       renderer=None if args.renderer == "auto" else args.renderer)
+    out = report_stage(args.path, args.outdir, opt)
+    emit(out.value, out.summary["outputs"], args)
+    return exit_code_for(out.value)

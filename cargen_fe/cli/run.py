@@ -5,14 +5,21 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import add_output_flags, add_param_flags, emit, params_from_args, say
+from ._common import (
+    add_output_flags,
+    add_param_flags,
+    add_scenario_flags,
+    emit,
+    params_from_args,
+    say,
+    scenario_from_args,
+)
 
 HELP = "run the whole pipeline: cartilage, meshes, quality gate, .feb (and --solve)"
+BOTH = ("params", "scenario")
 
 
 def add_pipeline_flags(p: argparse.ArgumentParser) -> None:
-    from .feb import add_scenario_flags
-
     add_scenario_flags(p)
     p.add_argument("--backend", choices=["tetgen", "ftetwild"], default="tetgen",
                    help="bone mesher (default tetgen: fast, keeps the bone surface exactly)")
@@ -36,22 +43,23 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("femur", type=Path, help="femur surface file")
     p.add_argument("pelvis", type=Path, help="pelvis surface file")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR")
-    add_param_flags(p)
+    add_param_flags(p, scenario=True)
     add_pipeline_flags(p)
     add_output_flags(p)
     return p
 
 
 def options_from_args(args: argparse.Namespace):
+    from ..meshing.hip import HipMeshOptions
     from ..pipeline import PipelineOptions
-    from .feb import overrides_from_args
+    from ..stages import SolveOptions
 
-    over = overrides_from_args(args)
-    return PipelineOptions(params=params_from_args(args), units=args.units,
-                           backend=args.backend, layers=args.layers,
-                           cartilage_cell=args.cartilage_cell, scenario=args.scenario,
-                           scenario_overrides=over, solve=args.solve, febio=args.febio,
-                           timeout=args.timeout, force=args.force)
+    return PipelineOptions(
+        params=params_from_args(args, BOTH), units=args.units,
+        mesh=HipMeshOptions(backend=args.backend, layers=args.layers,
+                            cell_type=args.cartilage_cell),
+        scenario=scenario_from_args(args, BOTH), solve=args.solve,
+        solver=SolveOptions(febio=args.febio, timeout=args.timeout), force=args.force)
 
 
 def summary_table(result) -> str:
@@ -88,13 +96,18 @@ def summary_table(result) -> str:
     return "\n".join(lines)
 
 
+def exit_code(result) -> int:
+    """0, or 1 when the solve ended abnormally."""
+    solve = result.stages.get("solve")
+    if solve is not None and solve.summary.get("status") not in (None, "normal"):
+        return 1
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from ..pipeline import run_pipeline
 
     result = run_pipeline(args.femur, args.pelvis, args.output, options_from_args(args),
                           progress=lambda s: say(args, s))
     emit(args, result.to_dict(), summary_table(result))
-    solve = result.stages.get("solve")
-    if solve is not None and solve.summary.get("status") not in (None, "normal"):
-        return 1
-    return 0
+    return exit_code(result)

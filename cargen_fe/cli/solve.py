@@ -13,10 +13,8 @@ import argparse
 import json
 import sys
 
-from ..errors import CargenError, FebioNotFoundError, InputError
-from ..febio.runner import EXIT_CODES, NOT_FOUND, run_febio
-from ..results.locate import ResultSet, load_results
-from ..results.outputs import summarise_results, write_outputs
+from ..errors import FebioNotFoundError, InputError
+from ..febio.runner import EXIT_CODES, NOT_FOUND
 from .report import add_output_arguments, emit
 
 __all__ = ["add_parser", "run"]
@@ -69,12 +67,15 @@ class _Progress:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..stages import SolveOptions, solve_stage
+
     if args.timeout is not None and args.timeout <= 0:
         raise InputError(f"--timeout must be positive, got {args.timeout:g}")
     progress = None if (args.quiet or args.json) else _Progress()
+    opt = SolveOptions(febio=args.febio, timeout=args.timeout, pictures=args.pictures,
+                       vtu=args.vtu, renderer=None if args.renderer == "auto" else args.renderer)
     try:
-        result = run_febio(args.model, febio=args.febio, timeout=args.timeout,
-                           workdir=args.outdir, progress=progress)
+        out = solve_stage(args.model, args.outdir, opt, progress=progress)
     except FebioNotFoundError as exc:
         if not args.json:
             raise
@@ -84,14 +85,5 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.done()
-    run_info = result.to_dict()
-    try:
-        rs = load_results(result.feb)
-    except CargenError as exc:  # e.g. a plot file cut short by a crash
-        rs = ResultSet(folder=result.workdir, stem=result.feb.stem, plot=None, info=None,
-                       notes=(f"results not readable: {exc}",))
-    summary = summarise_results(rs, run=run_info)
-    outputs = write_outputs(summary, rs, result.workdir, pictures=args.pictures, vtu=args.vtu,
-                            renderer=None if args.renderer == "auto" else args.renderer)
-    emit(summary, outputs, args)
-    return result.outcome.exit_code
+    emit(out.value, out.summary["outputs"], args)
+    return int(out.summary["exit_code"])

@@ -24,22 +24,17 @@ TOML layout (every table and key optional; unknown keys are an error)::
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
-import sys
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from .._atomic import write_text_atomic
+from ..config import load_toml_overrides, override, to_toml
 from ..errors import InputError, ValidationError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - python 3.10
-    import tomli as tomllib
+from ..part import FEMUR_CART, PELVIS_CART
 
 __all__ = [
     "Materials",
@@ -55,10 +50,6 @@ __all__ = [
     "SLIDING_TYPES",
     "normalize_material_model",
     "load_scenario",
-    "default_scenario",
-    "scenario_from_dict",
-    "scenario_to_dict",
-    "apply_overrides",
     "scenario_to_toml",
     "write_scenario",
 ]
@@ -76,7 +67,7 @@ MATRIX_FORMATS = ("symmetric", "non-symmetric")
 QN_METHODS = ("BFGS", "Broyden", "full Newton")
 PLOT_LEVELS = ("PLOT_MAJOR_ITRS", "PLOT_MINOR_ITRS", "PLOT_MUST_POINTS", "PLOT_FINAL",
                "PLOT_STEP_FINAL", "PLOT_AUGMENTATIONS", "PLOT_NEVER")
-PRIMARY_CHOICES = ("auto", "femur_cart", "pelvis_cart")
+PRIMARY_CHOICES = ("auto", FEMUR_CART, PELVIS_CART)
 
 
 def normalize_material_model(name: str) -> str:
@@ -388,8 +379,8 @@ class Scenario:
     >>> s = Scenario()
     >>> s.materials.model, s.load.vector
     ('neo-Hookean', (0.0, 0.0, -1.0))
-    >>> import dataclasses
-    >>> s2 = dataclasses.replace(s, load=Load(displacement=0.5))
+    >>> from cargen_fe.config import override
+    >>> s2 = override(s, {"load.displacement": 0.5})
     >>> s2.load.vector
     (0.0, 0.0, -0.5)
     """
@@ -410,111 +401,8 @@ class Scenario:
             if not isinstance(getattr(self, key), cls):
                 raise InputError(f"scenario {key} must be a {cls.__name__}")
 
-    def replace(self, **changes: Any) -> Scenario:
-        """Return a copy with top-level fields replaced (``dataclasses.replace``)."""
-        return dataclasses.replace(self, **changes)
-
 
 # ---------------------------------------------------------------------------- loading
-def _coerce(owner: str, f: dataclasses.Field, value: Any) -> Any:
-    default = f.default if f.default is not dataclasses.MISSING else None
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need true or false")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need an integer")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need a number")
-        return float(value)
-    if isinstance(default, tuple):
-        if not isinstance(value, (list, tuple)):
-            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need a list")
-        return tuple(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise InputError(f"scenario [{owner}] {f.name} = {value!r}: need a string")
-    return value
-
-
-def _section_from_dict(owner: str, cls: type, table: Any) -> Any:
-    if not isinstance(table, dict):
-        raise InputError(f"scenario [{owner}] must be a table")
-    known = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(table) - set(known))
-    if unknown:
-        raise InputError(f"scenario [{owner}]: unknown key(s) {', '.join(unknown)}; known: "
-                         f"{', '.join(known)}")
-    kwargs = {k: _coerce(owner, known[k], v) for k, v in table.items()}
-    return cls(**kwargs)
-
-
-def scenario_from_dict(data: dict[str, Any], base: Scenario | None = None) -> Scenario:
-    """Build a scenario from a nested dict (the TOML layout); missing values come from ``base``.
-
-    Raises
-    ------
-    InputError
-        On unknown tables or keys, wrong types or values out of range.
-    """
-    base = base or Scenario()
-    unknown = sorted(set(data) - set(_SECTIONS) - {"name"})
-    if unknown:
-        raise InputError(f"scenario: unknown table(s) or key(s) {', '.join(unknown)}; known: "
-                         f"name, {', '.join(_SECTIONS)}")
-    changes: dict[str, Any] = {}
-    if "name" in data:
-        if not isinstance(data["name"], str):
-            raise InputError(f"scenario name = {data['name']!r}: need a string")
-        changes["name"] = data["name"]
-    for key, cls in _SECTIONS.items():
-        if key in data:
-            merged = dataclasses.asdict(getattr(base, key))
-            if not isinstance(data[key], dict):
-                raise InputError(f"scenario [{key}] must be a table")
-            merged.update(data[key])
-            changes[key] = _section_from_dict(key, cls, merged)
-    return dataclasses.replace(base, **changes)
-
-
-def apply_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
-    """Apply dotted overrides such as ``{"load.displacement": 0.5, "tied.type": "..."}``.
-
-    Keys are ``TABLE.KEY`` (the TOML layout) or ``name``; values are checked like TOML ones.
-
-    Examples
-    --------
-    >>> apply_overrides(Scenario(), {"materials.model": "isotropic-elastic"}).materials.model
-    'isotropic elastic'
-    """
-    data: dict[str, Any] = {}
-    for key, value in overrides.items():
-        if key == "name":
-            data["name"] = value
-            continue
-        if "." not in key:
-            raise InputError(f"scenario override {key!r}: use TABLE.KEY, e.g. load.displacement")
-        table, name = key.split(".", 1)
-        if table not in _SECTIONS:
-            raise InputError(f"scenario override {key!r}: unknown table {table!r} (tables: "
-                             f"{', '.join(_SECTIONS)})")
-        if isinstance(value, list):
-            value = list(value)
-        data.setdefault(table, {})[name] = value
-    return scenario_from_dict(data, base=scenario)
-
-
-def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
-    """The scenario as a nested dict in the TOML layout."""
-    out: dict[str, Any] = {"name": scenario.name}
-    for key in _SECTIONS:
-        out[key] = dataclasses.asdict(getattr(scenario, key))
-    return out
-
-
 def load_scenario(path: str | os.PathLike[str] | None = None) -> Scenario:
     """Read a scenario TOML file; values it leaves out are the hip-stance defaults.
 
@@ -532,58 +420,24 @@ def load_scenario(path: str | os.PathLike[str] | None = None) -> Scenario:
         text = resources.files("cargen_fe.templates").joinpath("hip_stance.toml").read_text(
             encoding="utf-8")
         where = "hip_stance.toml (shipped)"
+        values = load_toml_overrides(text=text, where=where)
     else:
-        p = Path(path)
+        where = str(path)
         try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"{p}: cannot read the scenario file: {exc.strerror}") from exc
-        where = str(p)
+            values = load_toml_overrides(path)
+        except InputError as exc:
+            raise InputError(f"{exc} (the scenario file)") from None
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: not valid TOML: {exc}") from exc
-    try:
-        return scenario_from_dict(data)
+        return override(Scenario(), values, what="scenario")
     except InputError as exc:
-        raise InputError(f"{where}: {exc}") from exc
-
-
-def default_scenario() -> Scenario:
-    """The hip stance: the dataclass defaults (equal to the shipped ``hip_stance.toml``)."""
-    return Scenario()
+        raise InputError(f"{where}: {exc}") from None
 
 
 # ---------------------------------------------------------------------------- writing
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        r = repr(v)
-        return r if ("." in r or "e" in r or "n" in r) else r + ".0"
-    if isinstance(v, str):
-        esc = v.replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{esc}"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
 def scenario_to_toml(scenario: Scenario) -> str:
     """The scenario as TOML text that :func:`load_scenario` reads back to an equal scenario."""
-    d = scenario_to_dict(scenario)
-    lines = ["# cargen-fe scenario (units mm, N, MPa); written by cargen_fe.febio.scenario",
-             f"name = {_toml_value(d['name'])}"]
-    for key in _SECTIONS:
-        lines.append("")
-        lines.append(f"[{key}]")
-        for k, v in d[key].items():
-            lines.append(f"{k} = {_toml_value(v)}")
-    return "\n".join(lines) + "\n"
+    return to_toml(scenario, "cargen-fe scenario (units mm, N, MPa); written by "
+                             "cargen_fe.febio.scenario")
 
 
 def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
@@ -593,6 +447,7 @@ def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
     raises :class:`~cargen_fe.errors.ValidationError` and nothing is written.
     """
     text = scenario_to_toml(scenario)
-    if scenario_from_dict(tomllib.loads(text)) != scenario:
+    back = override(Scenario(), load_toml_overrides(text=text), what="scenario")
+    if back != scenario:
         raise ValidationError(f"{path}: the scenario TOML does not read back equal; not written")
     return write_text_atomic(path, text)

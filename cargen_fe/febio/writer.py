@@ -30,10 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from .._atomic import atomic_path
+from .._version import __version__
 from ..errors import InputError, ValidationError
-from ..part import Part
+from ..part import FEMUR_BONE, FEMUR_CART, HIP_PARTS, HIP_ROLES, PELVIS_BONE, PELVIS_CART, Part
+from ..topology import SUPPORTED_CELL_TYPES
 from .scenario import Scenario
 from .validate import Problem, errors_of, format_problems, validate_feb
 
@@ -43,16 +44,11 @@ __all__ = ["write_feb", "FebWriteResult", "HIP_PARTS", "REQUIRED_SURFACES",
 
 log = logging.getLogger(__name__)
 
-#: The four parts of a hip model, in the order they are written.
-HIP_PARTS = ("femur_bone", "femur_cart", "pelvis_cart", "pelvis_bone")
 #: Surfaces each hip part must have.
-REQUIRED_SURFACES = {"femur_bone": ("footprint",), "femur_cart": ("base", "top"),
-                     "pelvis_cart": ("base", "top"), "pelvis_bone": ("footprint",)}
+REQUIRED_SURFACES = {FEMUR_BONE: ("footprint",), FEMUR_CART: ("base", "top"),
+                     PELVIS_CART: ("base", "top"), PELVIS_BONE: ("footprint",)}
 #: Node sets the boundary conditions use.
-REQUIRED_NODE_SETS = {"femur_bone": ("fixed",), "pelvis_bone": ("load",)}
-#: Expected material role of each hip part.
-HIP_ROLES = {"femur_bone": "bone", "femur_cart": "cartilage", "pelvis_cart": "cartilage",
-             "pelvis_bone": "bone"}
+REQUIRED_NODE_SETS = {FEMUR_BONE: ("fixed",), PELVIS_BONE: ("load",)}
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 _FLOAT = "%.17g"
@@ -149,7 +145,7 @@ def check_hip_parts(parts: Sequence[Part]) -> dict[str, Part]:
         p = by_name[name]
         if p.role != HIP_ROLES[name]:
             raise InputError(f"part {name}: role is {p.role!r}, expected {HIP_ROLES[name]!r}")
-        if p.cell_type not in ("tet4", "penta6", "hex8"):
+        if p.cell_type not in SUPPORTED_CELL_TYPES:
             raise InputError(f"part {name}: cell type {p.cell_type!r} not supported")
         if p.n_points == 0 or p.n_cells == 0:
             raise InputError(f"part {name}: has {p.n_points} points and {p.n_cells} cells; "
@@ -191,22 +187,22 @@ def sliding_pair(parts: dict[str, Part], scenario: Scenario) -> tuple[str, str]:
     """
     choice = scenario.sliding.primary
     if choice == "auto":
-        af = _area(parts["femur_cart"], "top")
-        ap = _area(parts["pelvis_cart"], "top")
-        choice = "femur_cart" if af < ap else "pelvis_cart"
-    other = "pelvis_cart" if choice == "femur_cart" else "femur_cart"
+        af = _area(parts[FEMUR_CART], "top")
+        ap = _area(parts[PELVIS_CART], "top")
+        choice = FEMUR_CART if af < ap else PELVIS_CART
+    other = PELVIS_CART if choice == FEMUR_CART else FEMUR_CART
     return choice, other
 
 
 def logfile_names(model: str) -> dict[str, str]:
     """Logfile names FEBio writes for a model named ``model`` (keys describe the content)."""
     out = {}
-    for dom in ("femur_cart", "pelvis_cart"):
+    for dom in (FEMUR_CART, PELVIS_CART):
         out[f"stress {dom}"] = f"{model}_stress_{dom}.txt"
-    for dom in ("femur_cart", "pelvis_cart"):
+    for dom in (FEMUR_CART, PELVIS_CART):
         out[f"contact pressure {dom}_top"] = f"{model}_cpress_{dom}_top.txt"
         out[f"contact area {dom}_top"] = f"{model}_carea_{dom}_top.txt"
-    out["reaction femur_bone_fixed"] = f"{model}_reaction.txt"
+    out[f"reaction {FEMUR_BONE}_fixed"] = f"{model}_reaction.txt"
     return out
 
 
@@ -346,10 +342,10 @@ def _boundary(s: Scenario) -> str:
     out = []
     for dof in "xyz":
         out.append(render_template("bc_prescribed.xml", name=f"femur_fixed_{dof}",
-                                   node_set="femur_bone_fixed", dof=dof, lc=1, value=0))
+                                   node_set=f"{FEMUR_BONE}_fixed", dof=dof, lc=1, value=0))
     for dof, u in zip("xyz", s.load.vector, strict=True):
         out.append(render_template("bc_prescribed.xml", name=f"pelvis_load_{dof}",
-                                   node_set="pelvis_bone_load", dof=dof, lc=1,
+                                   node_set=f"{PELVIS_BONE}_load", dof=dof, lc=1,
                                    value=float(u)))
     return "".join(out).rstrip("\n")
 
@@ -357,17 +353,17 @@ def _boundary(s: Scenario) -> str:
 def _output(model: str, s: Scenario) -> str:
     logs = []
     names = logfile_names(model)
-    for dom in ("femur_cart", "pelvis_cart"):
+    for dom in (FEMUR_CART, PELVIS_CART):
         logs.append(render_template("log_element.xml", file=names[f"stress {dom}"],
                                     elem_set=dom))
-    for dom in ("femur_cart", "pelvis_cart"):
+    for dom in (FEMUR_CART, PELVIS_CART):
         surf = f"{dom}_top"
         logs.append(render_template("log_face.xml", file=names[f"contact pressure {surf}"],
                                     surface=surf))
         logs.append(render_template("log_surface.xml", file=names[f"contact area {surf}"],
                                     surface=surf))
-    logs.append(render_template("log_node.xml", file=names["reaction femur_bone_fixed"],
-                                node_set="femur_bone_fixed"))
+    logs.append(render_template("log_node.xml", file=names[f"reaction {FEMUR_BONE}_fixed"],
+                                node_set=f"{FEMUR_BONE}_fixed"))
     return render_template("output.xml", compression=s.output.plot_compression,
                            logfiles="".join(logs).rstrip("\n")).rstrip("\n")
 
@@ -429,8 +425,8 @@ def write_feb(parts: Sequence[Part], scenario: Scenario | None,
     model = _model_name(path)
     hip = check_hip_parts(parts)
     primary, secondary = sliding_pair(hip, scenario)
-    pairs = [("femur_tie", "femur_cart_base", "femur_bone_footprint"),
-             ("pelvis_tie", "pelvis_cart_base", "pelvis_bone_footprint"),
+    pairs = [("femur_tie", f"{FEMUR_CART}_base", f"{FEMUR_BONE}_footprint"),
+             ("pelvis_tie", f"{PELVIS_CART}_base", f"{PELVIS_BONE}_footprint"),
              ("joint", f"{primary}_top", f"{secondary}_top")]
     materials, _ = _materials(scenario)
     domains = "".join(render_template("domain.xml", domain=n, material=p.role)
@@ -502,11 +498,11 @@ def _block(name: str, role: str, n: tuple[int, int], nz: int, z0: float, z1: flo
     top = faces[np.all(fz == z1, axis=1)]
     lo = np.flatnonzero(pts[:, 2] == z0)
     hi = np.flatnonzero(pts[:, 2] == z1)
-    if name == "femur_bone":
+    if name == FEMUR_BONE:
         surfaces, sets = {"footprint": top}, {"fixed": lo}
-    elif name == "femur_cart":
+    elif name == FEMUR_CART:
         surfaces, sets = {"base": bottom, "top": top}, {}
-    elif name == "pelvis_cart":
+    elif name == PELVIS_CART:
         surfaces, sets = {"base": top, "top": bottom}, {}
     else:
         surfaces, sets = {"footprint": bottom}, {"load": hi}
@@ -533,9 +529,9 @@ def blocks_parts(n: tuple[int, int] = (3, 3), layers: tuple[int, int, int, int] 
         raise InputError(f"blocks_parts: cell type {cell_type!r} not supported")
     tb, tfc, tpc, tpb = thickness
     z = np.cumsum([0.0, tb, tfc, gap, tpc, tpb])
-    spec = [("femur_bone", "bone", layers[0], z[0], z[1]),
-            ("femur_cart", "cartilage", layers[1], z[1], z[2]),
-            ("pelvis_cart", "cartilage", layers[2], z[3], z[4]),
-            ("pelvis_bone", "bone", layers[3], z[4], z[5])]
+    spec = [(FEMUR_BONE, "bone", layers[0], z[0], z[1]),
+            (FEMUR_CART, "cartilage", layers[1], z[1], z[2]),
+            (PELVIS_CART, "cartilage", layers[2], z[3], z[4]),
+            (PELVIS_BONE, "bone", layers[3], z[4], z[5])]
     return [_block(name, role, n, nz, z0, z1, size, cell_type)
             for name, role, nz, z0, z1 in spec]

@@ -7,7 +7,7 @@ cartilage (the footprint), and returns a tet4 :class:`~cargen_fe.part.Part` with
   Part's node ids, normals out of the bone. With TetGen (default) the footprint faces and
   their vertices are kept bit for bit, so the distance to the cartilage base is 0; with
   fTetWild the boundary faces nearest the footprint are used and their distance reported;
-* node sets chosen by ``kind``: ``"femur"`` gets ``"fixed"`` (:func:`femur_fixed_nodes`),
+* node sets chosen by ``anatomy``: ``"femur"`` gets ``"fixed"`` (:func:`femur_fixed_nodes`),
   ``"pelvis"`` gets ``"load"`` (:func:`pelvis_load_nodes`), or give your own selectors.
 
 The TetGen path: :func:`~cargen_fe.meshing.repair.repair_surface` (self-intersections,
@@ -34,7 +34,7 @@ Node-set choices (documented here because the FE result depends on them)
 Examples
 --------
 >>> from cargen_fe.meshing.bone import mesh_bone   # doctest: +SKIP
->>> part = mesh_bone(femur, femoral.bone_faces, "femur_bone", kind="femur")  # doctest: +SKIP
+>>> part = mesh_bone(femur, femoral.footprint, "femur_bone", anatomy="femur")  # doctest: +SKIP
 >>> part.surfaces["footprint"].shape, part.node_sets["fixed"].size  # doctest: +SKIP
 """
 
@@ -240,7 +240,7 @@ def _guard_faces(bone: Surface, fp: np.ndarray, rings: int) -> np.ndarray:
 
 
 def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone", *,
-                       kind: str | None = None, backend: str = "tetgen",
+                       anatomy: str | None = None, backend: str = "tetgen",
                        tetgen: TetgenOptions | None = None,
                        ftetwild: FtetwildOptions | None = None, repair: bool = True,
                        guard_rings: int = 1, timeout: float | None = None,
@@ -288,7 +288,7 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
     else:
         raise MeshingError(f"{name}: unknown backend {backend!r} (tetgen or ftetwild)")
     t2 = time.perf_counter()
-    nodes, tets, rep_opt = improve_tets(nodes, tets, locked_faces=locked, q_bad=_q_bad(th))
+    nodes, tets, rep_opt = improve_tets(nodes, tets, footprint=locked, q_bad=_q_bad(th))
     seconds["improve"] = time.perf_counter() - t2
     nodes, tets, remap = _compact(nodes, tets)
     if backend == "tetgen":
@@ -303,13 +303,13 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
         notes.append("fTetWild rebuilt the surface: footprint is the boundary faces nearest "
                      f"the bone footprint (max node distance {dist:.3g} mm)")
     sets: dict[str, np.ndarray] = {}
-    if kind == "femur":
+    if anatomy == "femur":
         sets["fixed"] = femur_fixed_nodes(nodes, fp_center, fixed_depth, axis=axis)
-    elif kind == "pelvis":
+    elif anatomy == "pelvis":
         d = np.array([0.0, 0.0, -1.0]) if load_direction is None else load_direction
         sets["load"] = pelvis_load_nodes(nodes, fp_center, d, load_depth)
-    elif kind is not None:
-        raise MeshingError(f"{name}: unknown kind {kind!r} (femur, pelvis or None)")
+    elif anatomy is not None:
+        raise MeshingError(f"{name}: unknown anatomy {anatomy!r} (femur, pelvis or None)")
     for k, sel in (node_sets or {}).items():
         sets[k] = np.asarray(sel(nodes, fp_center), dtype=np.int64)
     for k, v in sets.items():
@@ -346,7 +346,7 @@ def _nearest_footprint(bone: Surface, fp: np.ndarray, nodes: np.ndarray,
 
 
 def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone", *,
-              kind: str | None = None, backend: str = "tetgen",
+              anatomy: str | None = None, backend: str = "tetgen",
               tetgen: TetgenOptions | None = None, ftetwild: FtetwildOptions | None = None,
               repair: bool = True, guard_rings: int = 1, timeout: float | None = None,
               thresholds: QualityThresholds | None = None, fixed_depth: float = 5.0,
@@ -365,7 +365,7 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
         Part name (for example ``"femur_bone"``).
     role : str
         Material role.
-    kind : {"femur", "pelvis", None}
+    anatomy : {"femur", "pelvis", None}
         Which node sets to add (``"fixed"`` or ``"load"``, see the module docstring).
     backend : {"tetgen", "ftetwild"}
     tetgen, ftetwild : options, optional
@@ -390,14 +390,14 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
     Returns
     -------
     Part
-        tet4, surfaces ``{"footprint"}``, node sets per ``kind``.
+        tet4, surfaces ``{"footprint"}``, node sets per ``anatomy``.
 
     Raises
     ------
     MeshingError
         Bad footprint, open surface, mesher failure or timeout, footprint not kept.
     """
-    return mesh_bone_detailed(bone, footprint, name, role, kind=kind, backend=backend,
+    return mesh_bone_detailed(bone, footprint, name, role, anatomy=anatomy, backend=backend,
                               tetgen=tetgen, ftetwild=ftetwild, repair=repair,
                               guard_rings=guard_rings, timeout=timeout,
                               thresholds=thresholds, fixed_depth=fixed_depth,

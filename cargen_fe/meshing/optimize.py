@@ -125,13 +125,13 @@ def _sorted_key(a: int, b: int, c: int) -> tuple[int, int, int]:
 
 
 class _Work:
-    def __init__(self, points, tets, fixed, locked_faces, bf):
+    def __init__(self, points, tets, fixed, footprint, bf):
         self.p = np.array(points, dtype=np.float64)
         self.tets = np.array(tets, dtype=np.int64)
         self.alive = np.ones(len(self.tets), dtype=bool)
         self.new: list[tuple[int, int, int, int]] = []
         self.fixed = np.asarray(fixed, dtype=bool).copy()
-        self.locked = {_sorted_key(*map(int, f)) for f in np.asarray(locked_faces).reshape(-1, 3)}
+        self.locked = {_sorted_key(*map(int, f)) for f in np.asarray(footprint).reshape(-1, 3)}
         self.bface = {_sorted_key(*map(int, f)) for f in bf}
         self.bedge: dict[tuple[int, int], int] = defaultdict(int)
         for a, b, c in self.bface:
@@ -444,7 +444,7 @@ def _best_triangulation(n: int, qtri: dict) -> tuple[float, list[tuple[int, int,
 
 
 def improve_tets(points: np.ndarray, tets: np.ndarray, *, fixed: np.ndarray | None = None,
-                 locked_faces: np.ndarray | None = None, q_bad: float = 0.12,
+                 footprint: np.ndarray | None = None, q_bad: float = 0.12,
                  max_passes: int = 6, remove_boundary: bool = True, max_work: int = 5000
                  ) -> tuple[np.ndarray, np.ndarray, ImproveReport]:
     """Improve the tets whose quality ``q`` (see :func:`tet_q`) is below ``q_bad``.
@@ -456,14 +456,14 @@ def improve_tets(points: np.ndarray, tets: np.ndarray, *, fixed: np.ndarray | No
         Positively oriented.
     fixed : (n,) bool, optional
         Vertices that must not move; boundary vertices are always fixed.
-    locked_faces : (f, 3) int, optional
+    footprint : (f, 3) int, optional
         Boundary faces that must stay (for example the cartilage footprint).
     q_bad : float
         Work threshold; the default gate (scaled Jacobian >= 0.1, dihedral in [5, 175])
         corresponds to q >= about 0.1.
     max_passes : int
     remove_boundary : bool
-        Allow deleting boundary slivers (changes the surface outside ``locked_faces``).
+        Allow deleting boundary slivers (changes the surface outside ``footprint``).
     max_work : int
         At most this many of the worst tets are worked on per pass (bounds the time when
         the threshold is unreachable for most of the mesh).
@@ -480,7 +480,7 @@ def improve_tets(points: np.ndarray, tets: np.ndarray, *, fixed: np.ndarray | No
     fx = np.zeros(len(pts), dtype=bool) if fixed is None else np.asarray(fixed, bool).copy()
     bf, _ = boundary_faces(t, "tet4", len(pts))
     fx[bf.ravel()] = True
-    w = _Work(pts, t, fx, np.zeros((0, 3), np.int64) if locked_faces is None else locked_faces,
+    w = _Work(pts, t, fx, np.zeros((0, 3), np.int64) if footprint is None else footprint,
               bf)
     w.q_good = 1.5 * q_bad
     q = tet_q(w.p, t)

@@ -120,14 +120,14 @@ class RepairResult:
 class _Mesh:
     """A small editable triangle mesh: face array, alive flags, vertex->face sets."""
 
-    def __init__(self, points: np.ndarray, faces: np.ndarray, locked_faces: np.ndarray):
+    def __init__(self, points: np.ndarray, faces: np.ndarray, guard: np.ndarray):
         self.p = np.array(points, dtype=np.float64)
         self.f = np.array(faces, dtype=np.int64)
         self.alive = np.ones(len(self.f), dtype=bool)
         self.locked_face = np.zeros(len(self.f), dtype=bool)
-        self.locked_face[locked_faces] = True
+        self.locked_face[guard] = True
         self.locked = np.zeros(len(self.p), dtype=bool)
-        self.locked[self.f[locked_faces].ravel()] = True
+        self.locked[self.f[guard].ravel()] = True
         self.merged_into = np.arange(len(self.p))
         self.dirty = np.zeros(len(self.p), dtype=bool)  # changed since the last check
         n = len(self.p)
@@ -419,20 +419,20 @@ def _intersections(m: _Mesh, known: np.ndarray | None = None) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- entry point
-def repair_surface(surface: Surface, protected_faces: np.ndarray | None = None, *,
+def repair_surface(surface: Surface, guard: np.ndarray | None = None, *,
                    sliver_angle: float = 10.0, crease_angle: float = 30.0,
                    short_edge: float = 0.2,
                    max_rounds: int = 8,
                    verify: bool = False, name: str | None = None) -> RepairResult:
-    """Remove self-intersections and sliver triangles outside ``protected_faces``.
+    """Remove self-intersections and sliver triangles outside ``guard``.
 
     Parameters
     ----------
     surface : Surface
         Closed, consistently oriented triangle surface (mm).
-    protected_faces : (f,) int, optional
-        Faces that must stay exactly as they are (with their vertices), for example the
-        cartilage footprint.
+    guard : (f,) int, optional
+        Faces that must stay exactly as they are (with their vertices): the cartilage
+        footprint and a ring of faces around it.
     sliver_angle : float
         Free triangles with a smaller minimum angle (degrees) are improved.
     short_edge : float
@@ -460,8 +460,8 @@ def repair_surface(surface: Surface, protected_faces: np.ndarray | None = None, 
         ``max_rounds``.
     """
     label = name or surface.name
-    prot = (np.zeros(0, dtype=np.int64) if protected_faces is None
-            else np.unique(np.asarray(protected_faces, dtype=np.int64)))
+    prot = (np.zeros(0, dtype=np.int64) if guard is None
+            else np.unique(np.asarray(guard, dtype=np.int64)))
     if prot.size and (prot.min() < 0 or prot.max() >= surface.n_faces):
         raise MeshingError(f"{label}: protected face ids outside 0..{surface.n_faces - 1}")
     m = _Mesh(surface.points, surface.faces, prot)
@@ -529,8 +529,8 @@ def repair_surface(surface: Surface, protected_faces: np.ndarray | None = None, 
     disp_removed = np.linalg.norm(m.p[root[removed]] - p0[removed], axis=1)
     free1 = np.flatnonzero(~m.locked_face[alive])
     ang1 = triangle_min_angles(new_surface.points, new_surface.faces[free1])
-    protected_new = face_map[np.asarray(protected_faces, dtype=np.int64)] if (
-        protected_faces is not None) else np.zeros(0, dtype=np.int64)
+    protected_new = face_map[np.asarray(guard, dtype=np.int64)] if (
+        guard is not None) else np.zeros(0, dtype=np.int64)
     report = RepairReport(
         intersections_before=inter_before,
         intersections_after=0,

@@ -1,0 +1,370 @@
+"""The stages of a hip model, one function each: the pipeline and the CLI both call them.
+
+==================  ====================================================  ===============
+stage               what it does                                          folder (``run``)
+==================  ====================================================  ===============
+``cartilage_stage``  bone files -> cleaned bones, both cartilages,         ``1_cartilage``
+                     ``params.toml``, ``measures.json``
+``mesh_stage``       cartilage folder -> meshed parts, quality report      ``2_mesh``
+``feb_stage``        mesh folder + scenario -> validated ``model.feb``     ``3_feb``
+``solve_stage``      ``model.feb`` -> FEBio's outputs, summary, pictures   ``4_solve``
+``report_stage``     results of an earlier solve -> summary, pictures      (``report``)
+==================  ====================================================  ===============
+
+Each takes typed options (no argparse here) and returns a :class:`StageOutput`: the value it
+made (for the Python API), the files it wrote and a JSON-able summary. Files only appear at
+the edges: each stage reads its input folder and writes its output folder atomically.
+
+Examples
+--------
+>>> from cargen_fe.stages import cartilage_stage, mesh_stage, feb_stage   # doctest: +SKIP
+>>> c = cartilage_stage("femur.stl", "pelvis.stl", "out/1_cartilage")    # doctest: +SKIP
+>>> m = mesh_stage("out/1_cartilage", "out/2_mesh")                      # doctest: +SKIP
+>>> f = feb_stage("out/2_mesh", "out/3_feb/model.feb")                   # doctest: +SKIP
+>>> f.summary["elements"]                                                # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Generic, TypeVar
+
+from .cartilage.generate import HipCartilage, generate_hip_cartilage
+from .cartilage.params import HipParams
+from .cartilage.store import read_cartilage_dir, write_cartilage_dir
+from .errors import CargenError, InputError, QualityError, ValidationError
+from .febio.presolve import presolve_checks
+from .febio.runner import run_febio
+from .febio.scenario import Scenario, write_scenario
+from .febio.validate import Problem
+from .febio.writer import FebWriteResult, write_feb
+from .io import read_surface
+from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
+from .meshing.quality import require_quality
+from .meshing.store import read_parts, write_parts, write_report_json, write_report_table
+from .render import quality_histograms
+from .results.locate import ResultSet, load_results
+from .results.outputs import Outputs, summarise_results, write_outputs
+from .results.summary import ResultsSummary
+from .results.tables import format_table
+
+__all__ = ["StageOutput", "CartilageOptions", "SolveOptions", "PresolveError",
+           "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
+           "scenario_file_of"]
+
+log = logging.getLogger(__name__)
+
+T = TypeVar("T")
+Progress = Callable[[str], None]
+
+
+def _quiet(_: str) -> None:
+    return None
+
+
+@dataclass(frozen=True, eq=False)
+class StageOutput(Generic[T]):
+    """What a stage made.
+
+    Attributes
+    ----------
+    value : object
+        The in-memory result (:class:`HipCartilage`, :class:`HipMesh`,
+        :class:`FebWriteResult`, :class:`ResultsSummary`).
+    written : tuple of Path
+        Every file the stage wrote.
+    summary : dict
+        JSON-able figures (also what the pipeline records in ``provenance.json``).
+    """
+
+    value: T
+    written: tuple[Path, ...]
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- cartilage
+@dataclass(frozen=True)
+class CartilageOptions:
+    """Choices of the cartilage stage.
+
+    Attributes
+    ----------
+    params : HipParams
+        Cartilage parameters.
+    units : {"auto", "mm", "cm", "m"}
+        Units of the bone files (``auto``: mm, or metres with a warning for a bone smaller
+        than 1 unit across).
+    picture : bool
+        Also render ``cartilage.png``.
+    """
+
+    params: HipParams = field(default_factory=HipParams)
+    units: str = "auto"
+    picture: bool = False
+
+
+def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str],
+                    outdir: str | os.PathLike[str], options: CartilageOptions | None = None,
+                    *, progress: Progress | None = None) -> StageOutput[HipCartilage]:
+    """Read and clean the bones, generate both cartilages, write the cartilage folder.
+
+    Parameters
+    ----------
+    femur, pelvis : path-like
+        Bone surface files (any format meshio reads).
+    outdir : path-like
+        The cartilage folder (see :mod:`cargen_fe.cartilage.store`).
+    options : CartilageOptions, optional
+    progress : callable, optional
+        Receives one line per step.
+
+    Returns
+    -------
+    StageOutput
+        ``value`` the :class:`HipCartilage`; ``summary`` its measures.
+    """
+    opt = options or CartilageOptions()
+    say = progress or _quiet
+    femur, pelvis, outdir = Path(femur), Path(pelvis), Path(outdir)
+    t0 = time.perf_counter()
+    say(f"reading {femur} and {pelvis} ...")
+    fem, rep_f = read_surface(femur, opt.units)
+    pel, rep_p = read_surface(pelvis, opt.units)
+    t_read = time.perf_counter() - t0
+    say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s); "
+        "generating cartilage ...")
+    hip = generate_hip_cartilage(fem, pel, opt.params)
+    hip.timings["read and clean"] = t_read
+    written = write_cartilage_dir(outdir, hip, extra={
+        "inputs": {"femur": str(femur), "pelvis": str(pelvis)},
+        "cleaning": {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()}})
+    if opt.picture:
+        from .cartilage.picture import cartilage_picture
+
+        written.append(cartilage_picture(hip, outdir / "cartilage.png"))
+    return StageOutput(hip, tuple(written), hip.measures_dict())
+
+
+# ----------------------------------------------------------------------------- mesh
+def mesh_stage(cartilage_dir: str | os.PathLike[str], outdir: str | os.PathLike[str],
+               options: HipMeshOptions | None = None, *, histograms: bool = True,
+               progress: Progress | None = None) -> StageOutput[HipMesh]:
+    """Mesh the bones and cartilages of a cartilage folder; write the mesh folder and the
+    quality report.
+
+    Parameters
+    ----------
+    cartilage_dir, outdir : path-like
+    options : HipMeshOptions, optional
+    histograms : bool
+        Write ``histograms/PART_METRIC.png``.
+    progress : callable, optional
+
+    Returns
+    -------
+    StageOutput
+        ``value`` the :class:`HipMesh`; ``summary`` per-part timings, counts, repair and
+        optimisation reports, and the quality verdicts.
+
+    Raises
+    ------
+    QualityError
+        When a part fails the gate, after everything is written (so it can be inspected).
+    """
+    opt = options or HipMeshOptions()
+    if opt.layers < 1:
+        raise InputError(f"--layers must be at least 1, got {opt.layers}")
+    out = Path(outdir)
+    t0 = time.perf_counter()
+    hm = mesh_hip(read_cartilage_dir(cartilage_dir), opt, progress=progress)
+    written = write_parts(out, hm.parts, hm.reports, extra={"mesh": hm.summary})
+    written.append(write_report_json(out / "quality.json", hm.reports,
+                                     extra={"info": hm.summary}))
+    written.append(write_report_table(out / "quality.txt", hm.reports))
+    if histograms:
+        for r in hm.reports:
+            written.extend(quality_histograms(out / "histograms", r))
+    summary = dict(hm.summary)
+    summary["seconds"] = round(time.perf_counter() - t0, 3)
+    summary["quality"] = {r.part: {"passed": r.passed, "cells": r.n_cells,
+                                   "min_dihedral": r.metrics["min_dihedral"].min,
+                                   "max_dihedral": r.metrics["max_dihedral"].max,
+                                   "min_scaled_jacobian": r.metrics["scaled_jacobian"].min,
+                                   "failures": [g.describe(r.part, r.n_cells)
+                                                for g in r.failures]}
+                          for r in hm.reports}
+    if not hm.passed:
+        try:
+            require_quality(hm.reports)
+        except QualityError as exc:
+            raise QualityError(f"{exc}\n(meshes and report written to {out}/)") from None
+    return StageOutput(hm, tuple(written), summary)
+
+
+# ----------------------------------------------------------------------------- feb
+class PresolveError(ValidationError):
+    """Pre-solve checks found errors; nothing was written. ``findings`` has them all."""
+
+    def __init__(self, findings: list[Problem]) -> None:
+        self.findings = findings
+        errors = [f for f in findings if f.severity == "error"]
+        super().__init__(f"{len(errors)} pre-solve check(s) failed: "
+                         + "; ".join(str(e) for e in errors[:5]))
+
+
+def scenario_file_of(feb: str | os.PathLike[str]) -> Path:
+    """Where the scenario used is written beside a model: ``<model>.scenario.toml``."""
+    p = Path(feb)
+    return p.with_name(f"{p.stem}.scenario.toml")
+
+
+def feb_stage(mesh_dir: str | os.PathLike[str], feb: str | os.PathLike[str],
+              scenario: Scenario | None = None, *, force: bool = False,
+              progress: Progress | None = None) -> StageOutput[FebWriteResult]:
+    """Write the FEBio model of a meshed hip, and the scenario used beside it.
+
+    Parameters
+    ----------
+    mesh_dir : path-like
+        A folder written by :func:`mesh_stage`.
+    feb : path-like
+        The ``.feb`` to write; ``<stem>.scenario.toml`` goes beside it.
+    scenario : Scenario, optional
+        The load case (default: the hip stance).
+    force : bool
+        Write the model even when a pre-solve check finds an error (the summary lists them).
+
+    Returns
+    -------
+    StageOutput
+        ``value`` the :class:`FebWriteResult`.
+
+    Raises
+    ------
+    PresolveError
+        A pre-solve check failed (and ``force`` is off); nothing is written.
+    ValidationError
+        The written model breaks a schema or parser rule; nothing is left behind.
+    """
+    say = progress or _quiet
+    scenario = scenario or Scenario()
+    say(f"reading the meshed parts from {mesh_dir} ...")
+    parts = read_parts(mesh_dir)
+    findings = presolve_checks(parts, scenario)
+    errors = [f for f in findings if f.severity == "error"]
+    if errors and not force:
+        raise PresolveError(findings)
+    res = write_feb(parts, scenario, feb)
+    sc = write_scenario(scenario, scenario_file_of(res.path))
+    warnings = [f.message for f in findings if f.severity == "warning"] + [
+        w.message for w in res.warnings]
+    summary = {"feb": str(res.path), "scenario": str(sc), "nodes": res.n_nodes,
+               "elements": res.n_elements, "domains": len(parts),
+               "sliding_primary": res.sliding_primary,
+               "sliding_secondary": res.sliding_secondary, "logfiles": res.logfiles,
+               "findings": [str(f) for f in findings], "errors_forced": len(errors),
+               "warnings": warnings, "seconds": round(res.seconds, 3)}
+    return StageOutput(res, (res.path, sc), summary)
+
+
+# ----------------------------------------------------------------------------- solve, report
+@dataclass(frozen=True)
+class SolveOptions:
+    """Choices of the solve and report stages.
+
+    Attributes
+    ----------
+    febio : str or None
+        FEBio executable (else ``FEBIO_PATH``, else ``febio4`` on ``PATH``).
+    timeout : float or None
+        FEBio's time limit in seconds.
+    pictures, vtu : bool
+        Render PNG pictures; export every state as VTU for ParaView.
+    renderer : {None, "pyvista", "matplotlib"}
+        Force a picture renderer (None: pyvista when OpenGL works here).
+    """
+
+    febio: str | None = None
+    timeout: float | None = None
+    pictures: bool = True
+    vtu: bool = False
+    renderer: str | None = None
+
+
+def _report(rs: ResultSet, outdir: Path, opt: SolveOptions, run: dict | None = None
+            ) -> tuple[ResultsSummary, Outputs]:
+    summary = summarise_results(rs, run=run)
+    outputs = write_outputs(summary, rs, outdir, pictures=opt.pictures, vtu=opt.vtu,
+                            renderer=opt.renderer)
+    return summary, outputs
+
+
+def _summary_dict(summary: ResultsSummary, outputs: Outputs) -> dict[str, Any]:
+    d = summary.to_dict()
+    d["table"] = format_table(summary)
+    d["outputs"] = outputs.to_dict()
+    return d
+
+
+def solve_stage(feb: str | os.PathLike[str], outdir: str | os.PathLike[str] | None = None,
+                options: SolveOptions | None = None, *,
+                progress: Callable[[float, float | None], None] | None = None
+                ) -> StageOutput[ResultsSummary]:
+    """Run FEBio on ``feb`` and summarise.
+
+    FEBio runs in ``outdir`` on a copy of the model (default: the model's own folder), so
+    every output lands there. An abnormal ending does not raise: the summary's ``status``
+    says how the run ended (``"normal"``, ``"error_termination"``, ...) and ``exit_code``
+    what the CLI exits with.
+
+    Parameters
+    ----------
+    feb : path-like
+    outdir : path-like, optional
+    options : SolveOptions, optional
+    progress : callable, optional
+        Called as ``progress(time_reached, final_time)`` after each converged step.
+
+    Raises
+    ------
+    FebioNotFoundError
+        No FEBio (exit code 3).
+    """
+    opt = options or SolveOptions()
+    result = run_febio(feb, febio=opt.febio, timeout=opt.timeout, workdir=outdir,
+                       progress=progress)
+    try:
+        rs = load_results(result.feb)
+    except CargenError as exc:  # e.g. a plot file cut short by a crash
+        rs = ResultSet(folder=result.workdir, stem=result.feb.stem, plot=None, info=None,
+                       notes=(f"results not readable: {exc}",))
+    summary, outputs = _report(rs, result.workdir, opt, run=result.to_dict())
+    files = [result.feb, result.stdout_path]
+    files += [p for p in (result.log_path, result.plot_path) if p is not None]
+    if rs.info is not None:
+        files += [rs.folder / s.file for s in rs.info.logfiles
+                  if s.file and (rs.folder / s.file).exists()]
+    files += [outputs.json, outputs.csv, *outputs.pictures, *outputs.vtu]
+    d = _summary_dict(summary, outputs)
+    d["exit_code"] = result.outcome.exit_code
+    d["message"] = result.message
+    return StageOutput(summary, tuple(dict.fromkeys(files)), d)
+
+
+def report_stage(path: str | os.PathLike[str], outdir: str | os.PathLike[str] | None = None,
+                 options: SolveOptions | None = None) -> StageOutput[ResultsSummary]:
+    """Summarise the results of an earlier run (a results folder, an ``.xplt`` or a ``.feb``).
+
+    Writes ``<stem>_summary.json``, ``<stem>_summary.csv`` and the pictures into ``outdir``
+    (default: beside the results).
+    """
+    opt = replace(options or SolveOptions(), febio=None, timeout=None)
+    rs = load_results(path)
+    summary, outputs = _report(rs, Path(outdir) if outdir else rs.folder, opt)
+    return StageOutput(summary, (outputs.json, outputs.csv, *outputs.pictures, *outputs.vtu),
+                       _summary_dict(summary, outputs))
