@@ -1,12 +1,33 @@
 """cargen_fe: hip cartilage and FEBio models from segmented bone surfaces.
 
-The public API is re-exported here; see the README for the pipeline.
+The public API, imported explicitly (``import cargen_fe`` takes about 0.5-1 s, most of it
+scipy; see the README's architecture section for the stages and the values between them).
+
+Examples
+--------
+>>> import cargen_fe as cf
+>>> ph = cf.hip_phantom(4.0)
+>>> hip = cf.generate_hip_cartilage(ph.femur, ph.pelvis)
+>>> round(hip.femoral_measures.max_thickness, 1) > 0
+True
 """
 
 from __future__ import annotations
 
 from ._version import __version__
-from .errors import (  # noqa: E402
+from .cartilage.generate import HipCartilage, generate_hip_cartilage
+from .cartilage.measures import CartilageMeasures
+from .cartilage.model import Cartilage
+from .cartilage.params import (
+    AcetabularParams,
+    FemoralParams,
+    HipParams,
+    InterfaceParams,
+    load_params,
+)
+from .cleaning import clean_surface
+from .config import override
+from .errors import (
     CargenError,
     CartilageError,
     FebioNotFoundError,
@@ -19,55 +40,50 @@ from .errors import (  # noqa: E402
     SolverError,
     ValidationError,
 )
-from .part import Part  # noqa: E402
-from .surface import Surface  # noqa: E402
-
-#: Main entry points, imported on first use (so ``import cargen_fe`` stays light).
-_LAZY = {
-    "read_surface": ("cargen_fe.io", "read_surface"),
-    "write_surface": ("cargen_fe.io", "write_surface"),
-    "clean_surface": ("cargen_fe.cleaning", "clean_surface"),
-    "HipParams": ("cargen_fe.cartilage.params", "HipParams"),
-    "load_params": ("cargen_fe.cartilage.params", "load_params"),
-    "generate_hip_cartilage": ("cargen_fe.cartilage.generate", "generate_hip_cartilage"),
-    "Cartilage": ("cargen_fe.cartilage.model", "Cartilage"),
-    "hip_phantom": ("cargen_fe.phantom", "hip_phantom"),
-    "mesh_hip": ("cargen_fe.meshing.hip", "mesh_hip"),
-    "quality_report": ("cargen_fe.meshing.quality", "quality_report"),
-    "Scenario": ("cargen_fe.febio.scenario", "Scenario"),
-    "load_scenario": ("cargen_fe.febio.scenario", "load_scenario"),
-    "write_feb": ("cargen_fe.febio.writer", "write_feb"),
-    "validate_feb": ("cargen_fe.febio.validate", "validate_feb"),
-    "run_febio": ("cargen_fe.febio.runner", "run_febio"),
-    "read_xplt": ("cargen_fe.febio.xplt", "read_xplt"),
-    "PipelineOptions": ("cargen_fe.pipeline", "PipelineOptions"),
-    "run_pipeline": ("cargen_fe.pipeline", "run_pipeline"),
-}
-
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        mod, attr = _LAZY[name]
-        return getattr(importlib.import_module(mod), attr)
-    raise AttributeError(f"module 'cargen_fe' has no attribute {name!r}")
-
+from .febio.reader import read_feb_parts
+from .febio.runner import RunResult, run_febio
+from .febio.scenario import Scenario, load_scenario
+from .febio.validate import validate_feb
+from .febio.writer import FebWriteResult, write_feb
+from .febio.xplt import PlotFile, read_xplt
+from .io import read_surface, write_surface
+from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
+from .meshing.quality import QualityReport, QualityThresholds, quality_report
+from .part import HIP_PARTS, Part
+from .phantom import HipPhantom, hip_phantom
+from .pipeline import PipelineOptions, PipelineResult, run_pipeline
+from .results.locate import load_results
+from .results.summary import ResultsSummary
+from .stages import (
+    CartilageOptions,
+    SolveOptions,
+    StageOutput,
+    cartilage_stage,
+    feb_stage,
+    mesh_stage,
+    report_stage,
+    solve_stage,
+)
+from .surface import Surface
 
 __all__ = [
-    *_LAZY,
     "__version__",
-    "CargenError",
-    "CartilageError",
-    "FebioNotFoundError",
-    "GeometryError",
-    "InputError",
-    "MeshingError",
+    # values between the stages
+    "Surface", "Part", "HIP_PARTS", "Cartilage", "HipCartilage", "CartilageMeasures", "HipMesh",
+    "Scenario", "PlotFile", "ResultsSummary", "StageOutput", "FebWriteResult", "RunResult",
+    "QualityReport", "PipelineResult",
+    # settings
+    "HipParams", "FemoralParams", "AcetabularParams", "InterfaceParams", "HipMeshOptions",
+    "QualityThresholds", "CartilageOptions", "SolveOptions", "PipelineOptions", "override",
+    "load_params", "load_scenario",
+    # functions
+    "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
+    "generate_hip_cartilage", "mesh_hip", "quality_report", "write_feb", "validate_feb",
+    "read_feb_parts", "run_febio", "read_xplt", "load_results",
+    "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
+    "run_pipeline",
+    # errors
+    "CargenError", "InputError", "GeometryError", "CartilageError", "MeshingError",
+    "QualityError", "ValidationError", "SolverError", "FebioNotFoundError", "ResultsError",
     "PipelineError",
-    "QualityError",
-    "ResultsError",
-    "SolverError",
-    "ValidationError",
-    "Part",
-    "Surface",
 ]

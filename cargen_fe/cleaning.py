@@ -17,6 +17,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import InputError
+from .records import Record
 from .surface import Surface
 from .topology import boundary_half_edges, half_edges, unique_edges, unique_triangles
 
@@ -26,7 +27,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class CleanReport:
+class CleanReport(Record):
     """What :func:`clean_surface` changed (counts)."""
 
     name: str
@@ -49,11 +50,6 @@ class CleanReport:
 
     def with_note(self, note: str) -> CleanReport:
         return replace(self, notes=(*self.notes, note))
-
-    def to_dict(self) -> dict:
-        d = self.__dict__.copy()
-        d["notes"] = list(self.notes)
-        return d
 
 
 def triangle_angles(points: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -22,21 +22,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .cartilage.params import HipParams, params_to_toml
+from . import stages
+from .cartilage.params import params_to_toml
 from .errors import CargenError, PipelineError
 from .febio.runner import febio_version, find_febio
 from .febio.scenario import Scenario, scenario_to_toml
 from .meshing.hip import HipMeshOptions
 from .provenance import Provenance, file_hash, tool_versions
-from .stages import (
-    CartilageOptions,
-    SolveOptions,
-    StageOutput,
-    cartilage_stage,
-    feb_stage,
-    mesh_stage,
-    solve_stage,
-)
+from .stages import CartilageOptions, SolveOptions, StageOutput
 
 __all__ = ["PipelineOptions", "StageResult", "PipelineResult", "run_pipeline", "STAGES"]
 
@@ -61,10 +54,8 @@ class PipelineOptions:
 
     Attributes
     ----------
-    params : HipParams
-        Cartilage parameters.
-    units : str
-        Units of the bone files (``auto``, ``mm``, ``cm``, ``m``).
+    cartilage : CartilageOptions
+        Cartilage parameters and the units of the bone files.
     mesh : HipMeshOptions
         Meshing choices (bone mesher, cartilage layers and cell type, quality gate, the
         mesher's time limit).
@@ -78,8 +69,7 @@ class PipelineOptions:
         Redo every stage even if unchanged.
     """
 
-    params: HipParams = field(default_factory=HipParams)
-    units: str = "auto"
+    cartilage: CartilageOptions = field(default_factory=CartilageOptions)
     mesh: HipMeshOptions = field(default_factory=HipMeshOptions)
     scenario: Scenario = field(default_factory=Scenario)
     solve: bool = False
@@ -203,16 +193,16 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
             raise PipelineError("cartilage", f"{p}: file not found", "check the path")
     res.stages["cartilage"] = _run_stage(
         "cartilage", outdir, [femur, pelvis],
-        {"params_toml": params_to_toml(opt.params), "units": opt.units},
-        lambda folder: cartilage_stage(femur, pelvis, folder,
-                                       CartilageOptions(opt.params, opt.units), progress=say),
+        {"params_toml": params_to_toml(opt.cartilage.params), "units": opt.cartilage.units},
+        lambda folder: stages.cartilage_stage(femur, pelvis, folder, opt.cartilage,
+                                              progress=say),
         opt.force, say)
     if stop_after == "cartilage":
         return res
 
     res.stages["mesh"] = _run_stage(
         "mesh", outdir, [folders["cartilage"] / "cartilage.npz"], _mesh_config(opt.mesh),
-        lambda folder: mesh_stage(folders["cartilage"], folder, opt.mesh, progress=say),
+        lambda folder: stages.mesh_stage(folders["cartilage"], folder, opt.mesh, progress=say),
         opt.force, say)
     if stop_after == "mesh":
         return res
@@ -220,7 +210,7 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
     res.stages["feb"] = _run_stage(
         "feb", outdir, sorted(folders["mesh"].glob("*.npz")),
         {"scenario_toml": scenario_to_toml(opt.scenario)},
-        lambda folder: feb_stage(folders["mesh"], folder / "model.feb", opt.scenario),
+        lambda folder: stages.feb_stage(folders["mesh"], folder / "model.feb", opt.scenario),
         opt.force, say)
     if stop_after == "feb" or not opt.solve:
         return res
@@ -236,7 +226,7 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
                           opt.solver.renderer)
 
     def solve(folder: Path) -> StageOutput:
-        out = solve_stage(feb_path, folder, solver, progress=_solve_progress(say))
+        out = stages.solve_stage(feb_path, folder, solver, progress=_solve_progress(say))
         say(f"[solve] {out.summary['message']}")
         return out
 

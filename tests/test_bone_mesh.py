@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers import icosphere
 
 from cargen_fe.errors import MeshingError
 from cargen_fe.meshing._child import run_in_child
@@ -168,13 +169,10 @@ def test_tetgen_writes_nothing_in_the_cwd(tmp_path, monkeypatch, femur):
 
 
 def test_improve_tets_removes_a_planted_sliver():
-    import igl
 
     from cargen_fe.meshing.tetgen_backend import tetrahedralize
 
-    v, f = igl.icosahedron()
-    v, f = igl.upsample(v, f)
-    s = Surface(v / np.linalg.norm(v, axis=1, keepdims=True) * 10, f.astype(np.int64))
+    s = icosphere(10.0, 1, name="surface")
     nodes, tets = tetrahedralize(s, timeout=60)
     interior = np.setdiff1d(np.arange(len(nodes)), np.unique(s.faces))
     assert len(interior)
@@ -195,12 +193,7 @@ def test_improve_tets_removes_a_planted_sliver():
 
 def test_ftetwild_backend_on_a_sphere():
     pytest.importorskip("pytetwild")
-    import igl
-
-    v, f = igl.icosahedron()
-    for _ in range(2):
-        v, f = igl.upsample(v, f)
-    s = Surface(v / np.linalg.norm(v, axis=1, keepdims=True) * 10, f.astype(np.int64), "ball")
+    s = icosphere(10.0, 2, name="ball")
     fp = np.flatnonzero(s.face_centroids[:, 2] > 7)
     res = mesh_bone_detailed(s, fp, "ball", backend="ftetwild", timeout=300)
     part = res.part

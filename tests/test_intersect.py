@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers import icosphere
 
 from cargen_fe.geometry.intersect import (
     candidate_pairs,
@@ -58,18 +59,8 @@ def test_against_libigl_on_random_pairs():
     assert np.array_equal(mine, ref)
 
 
-def icosphere(subdivisions: int, radius: float = 10.0) -> Surface:
-    import igl
-
-    v, f = igl.icosahedron()
-    for _ in range(subdivisions):
-        v, f = igl.upsample(v, f)
-    v = v / np.linalg.norm(v, axis=1, keepdims=True) * radius
-    return Surface(v, f.astype(np.int64), "sphere")
-
-
 def test_clean_sphere_has_none_and_two_spheres_meet():
-    s = icosphere(3)
+    s = icosphere(10.0, 3)
     assert self_intersections(s).shape == (0, 2)
     assert intersecting_pairs(s.points, s.faces, exclude_shared=False).shape == (0, 2)
     far = intersecting_pairs(s.points, s.faces, s.points + [25, 0, 0], s.faces)
@@ -84,7 +75,7 @@ def test_clean_sphere_has_none_and_two_spheres_meet():
 
 
 def test_folded_vertex_is_found_only_with_shared_pairs():
-    s = icosphere(2)
+    s = icosphere(10.0, 2)
     p = s.points.copy()
     v = 0
     nbr = s.faces[np.any(s.faces == v, axis=1)]
@@ -100,7 +91,7 @@ def test_folded_vertex_is_found_only_with_shared_pairs():
 
 
 def test_pushed_through_dent_is_found():
-    s = icosphere(3)
+    s = icosphere(10.0, 3)
     p = s.points.copy()
     top = np.argmax(p[:, 2])
     p[top] = [0, 0, -12.0]  # through the sphere and out of the bottom
@@ -111,7 +102,7 @@ def test_pushed_through_dent_is_found():
 
 
 def test_only_restricts_to_given_faces_and_candidates_are_sorted():
-    s = icosphere(3)
+    s = icosphere(10.0, 3)
     p = s.points.copy()
     top = np.argmax(p[:, 2])
     p[top] = [0, 0, -12.0]
@@ -128,7 +119,7 @@ def test_only_restricts_to_given_faces_and_candidates_are_sorted():
 
 def test_mixed_face_sizes_do_not_lose_pairs():
     # one huge triangle crossing a fine sphere: handled by the large-face branch
-    s = icosphere(3)
+    s = icosphere(10.0, 3)
     big = np.array([[-50, -50, 0.0], [50, -50, 0.0], [0, 60, 0.0]])
     pts = np.vstack([s.points, big])
     faces = np.vstack([s.faces, [[s.n_points, s.n_points + 1, s.n_points + 2]]])
@@ -139,7 +130,7 @@ def test_mixed_face_sizes_do_not_lose_pairs():
 
 
 def test_speed_on_fine_sphere():
-    s = icosphere(6)  # 81,920 faces
+    s = icosphere(10.0, 6)  # 81,920 faces
     t = time.perf_counter()
     pr = self_intersections(s)
     dt = time.perf_counter() - t

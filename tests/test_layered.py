@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import icosphere
 
 from cargen_fe.errors import InputError
 from cargen_fe.meshing.layered import layer_fractions, layered_cartilage, rim_quads, split_wedges
@@ -13,32 +14,11 @@ from cargen_fe.topology import boundary_faces, triangle_keys
 R = 24.0
 
 
-def icosphere(radius: float, subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    t = (1 + 5**0.5) / 2
-    v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1.0]])
-    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
-                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
-                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
-                  [8, 6, 7], [9, 8, 1]])
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    for _ in range(subdivisions):
-        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        u, inv = np.unique(e, axis=0, return_inverse=True)
-        inv = inv.ravel() + len(v)
-        mid = v[u[:, 0]] + v[u[:, 1]]
-        v = np.vstack([v, mid / np.linalg.norm(mid, axis=1, keepdims=True)])
-        m = len(f)
-        a, b, c = inv[:m], inv[m:2 * m], inv[2 * m:]
-        f = np.concatenate([np.c_[f[:, 0], a, c], np.c_[f[:, 1], b, a], np.c_[f[:, 2], c, b],
-                            np.c_[a, b, c]])
-    return v * radius, f
-
-
 @pytest.fixture(scope="module")
 def shell():
     """Sphere of radius 24 with a thickness varying linearly in z from 1 to 2 mm."""
-    base, faces = icosphere(R, 4)  # 5120 faces, edges about 1.8 mm
+    sph = icosphere(R, 4, project_each=True)
+    base, faces = sph.points, sph.faces  # 5120 faces, edges about 1.8 mm
     u = base / R
     a, b = 1.5, 0.5
     t = a + b * u[:, 2]
@@ -93,7 +73,8 @@ def test_surfaces_point_out_of_the_cartilage(shell):
 @pytest.fixture(scope="module")
 def cap():
     """The upper part (z > 0.3 R) of the shell: a patch with a rim, thinning to 0.1 mm."""
-    base, faces = icosphere(R, 4)
+    sph = icosphere(R, 4, project_each=True)
+    base, faces = sph.points, sph.faces
     keep = base[faces].mean(axis=1)[:, 2] > 0.3 * R
     f = faces[keep]
     used = np.unique(f)
@@ -140,7 +121,8 @@ def test_cap_rim_thin_wedges_pass_tets_do_not(cap):
 
 def test_split_wedges_is_conforming_for_any_numbering():
     rng = np.random.default_rng(0)
-    base, faces = icosphere(10.0, 2)
+    sph = icosphere(10.0, 2, project_each=True)
+    base, faces = sph.points, sph.faces
     p = len(base)
     perm = rng.permutation(p)  # scramble the vertex numbering
     inv = np.argsort(perm)

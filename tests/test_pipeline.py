@@ -13,6 +13,7 @@ from cargen_fe.config import override
 from cargen_fe.errors import MeshingError, PipelineError
 from cargen_fe.io import write_surface
 from cargen_fe.pipeline import PipelineOptions, run_pipeline
+from cargen_fe.stages import CartilageOptions
 
 
 @pytest.fixture()
@@ -41,7 +42,7 @@ def test_pipeline_end_to_end_and_resume(tmp_path, bones):
     assert again.stages["cartilage"].summary == res.stages["cartilage"].summary
 
     # a changed parameter reruns the cartilage stage and, as its output changed, the rest
-    p = PipelineOptions(params=override(HipParams(), {"femoral.trim_width": 3.0}))
+    p = PipelineOptions(CartilageOptions(override(HipParams(), {"femoral.trim_width": 3.0})))
     third = run_pipeline(*bones, out, p)
     assert third.stages["cartilage"].status == "ran"
     assert third.stages["cartilage"].summary != res.stages["cartilage"].summary
@@ -61,7 +62,7 @@ def test_failure_in_a_middle_stage_keeps_earlier_outputs(tmp_path, bones, monkey
     def boom(*a, **k):
         raise MeshingError("femur_bone: TetGen crashed (injected)")
 
-    monkeypatch.setattr(pl, "mesh_stage", boom)
+    monkeypatch.setattr(pl.stages, "mesh_stage", boom)
     with pytest.raises(PipelineError) as exc:
         run_pipeline(*bones, out, PipelineOptions())
     assert exc.value.stage == "mesh" and "injected" in str(exc.value)

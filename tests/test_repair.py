@@ -4,21 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import icosphere
 
 from cargen_fe.errors import MeshingError
 from cargen_fe.geometry.intersect import intersecting_pairs
 from cargen_fe.meshing.repair import repair_surface, triangle_min_angles
 from cargen_fe.surface import Surface
-
-
-def icosphere(subdivisions: int = 4, radius: float = 20.0) -> Surface:
-    import igl
-
-    v, f = igl.icosahedron()
-    for _ in range(subdivisions):
-        v, f = igl.upsample(v, f)
-    v = v / np.linalg.norm(v, axis=1, keepdims=True) * radius
-    return Surface(v, f.astype(np.int64), "sphere")
 
 
 def fold(s: Surface, near: np.ndarray, factor: float = 1.6) -> tuple[Surface, int]:
@@ -59,7 +50,7 @@ def top_cap(s: Surface, z: float = 10.0) -> np.ndarray:
 
 
 def test_fold_is_fixed_and_footprint_kept_bit_for_bit():
-    s0 = icosphere()
+    s0 = icosphere(20.0, 4)
     s, v = fold(s0, np.array([0, 0, -20.0]))
     assert len(intersecting_pairs(s.points, s.faces, exclude_shared=False)) > 0
     fp = top_cap(s)
@@ -79,7 +70,7 @@ def test_fold_is_fixed_and_footprint_kept_bit_for_bit():
 
 
 def test_needles_are_collapsed():
-    s = needle(icosphere(), np.array([0, 0, -20.0]))
+    s = needle(icosphere(20.0, 4), np.array([0, 0, -20.0]))
     assert triangle_min_angles(s.points, s.faces).min() < 2
     res = repair_surface(s, top_cap(s))
     assert res.report.slivers_before == 2 and res.report.slivers_after == 0
@@ -90,7 +81,7 @@ def test_needles_are_collapsed():
 
 
 def test_slivers_inside_the_footprint_are_left_alone():
-    s = needle(icosphere(), np.array([0, 0, 20.0]))
+    s = needle(icosphere(20.0, 4), np.array([0, 0, 20.0]))
     fp = top_cap(s)
     res = repair_surface(s, fp)
     assert np.array_equal(res.surface.points[res.surface.faces[res.protected]],
@@ -100,13 +91,13 @@ def test_slivers_inside_the_footprint_are_left_alone():
 
 
 def test_intersections_inside_the_footprint_raise():
-    s, _ = fold(icosphere(), np.array([0, 0, 20.0]))
+    s, _ = fold(icosphere(20.0, 4), np.array([0, 0, 20.0]))
     with pytest.raises(MeshingError, match="protected footprint"):
         repair_surface(s, top_cap(s, 5.0), name="femur")
 
 
 def test_clean_surface_is_untouched():
-    s = icosphere(3)
+    s = icosphere(20.0, 3)
     res = repair_surface(s, top_cap(s))
     assert res.report.n_vertices_moved == 0 and res.report.n_collapses == 0
     assert np.array_equal(res.surface.points, s.points)
@@ -117,7 +108,7 @@ def test_tetgen_refuses_the_fold_and_accepts_the_repair():
     pytest.importorskip("tetgen")
     from cargen_fe.meshing.tetgen_backend import tetrahedralize
 
-    s, _ = fold(icosphere(3), np.array([0, 0, -20.0]), 2.5)
+    s, _ = fold(icosphere(20.0, 3), np.array([0, 0, -20.0]), 2.5)
     with pytest.raises(MeshingError, match="self-intersect"):
         tetrahedralize(s, name="folded", timeout=60)
     out = repair_surface(s).surface

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -134,85 +135,80 @@ def _thickness_field(bone: Surface, region: np.ndarray, extrude: np.ndarray,
     return verts, t, is_ext
 
 
+def _cartilage(pair: BonePair, name: str, p: FemoralParams | AcetabularParams,
+               shape: Callable[[BonePair, np.ndarray, dict], tuple[np.ndarray, np.ndarray]]
+               ) -> Cartilage:
+    """The steps both cartilages share: the attached region (step 1), then ``shape`` gives
+    the cartilage's faces and the extruded part, then extrusion and blending (steps 3-4)."""
+    femoral = name == "femoral"
+    bone, other = (pair.femur, pair.pelvis) if femoral else (pair.pelvis, pair.femur)
+    to_other = pair.to_other(bone)
+    tm = pair.timings
+    t0 = time.perf_counter()
+    region, info = _attached_region(bone, other, to_other, p.delta, p.trim_width, name,
+                                    ("femur", "pelvis") if femoral else ("pelvis", "femur"))
+    tm[f"{name}: filter, trim"] = time.perf_counter() - t0
+    faces, extrude = shape(pair, region, info)
+    t0 = time.perf_counter()
+    normals = smooth_vertex_normals(bone)
+    verts, t, is_ext = _thickness_field(bone, faces, extrude, to_other, p.thickness_factor,
+                                        p.blend_order, p.rim_thickness)
+    tm[f"{name}: extrude, blend"] = time.perf_counter() - t0
+    return Cartilage(name, bone, np.flatnonzero(faces), verts, normals[verts], t, is_ext, p,
+                     info)
+
+
 def femoral_cartilage(pair: BonePair, params: FemoralParams | None = None) -> Cartilage:
-    """Generate the femoral cartilage.
+    """Generate the femoral cartilage: the femur faces near the pelvis, trimmed, grown over
+    the head by curvature (stopping at the head-neck junction), extruded by half the gap on
+    the initial region and blended to the rim.
 
     Parameters
     ----------
     pair : BonePair
         Femur (primary) and pelvis (secondary).
     params : FemoralParams, optional
-
-    Returns
-    -------
-    Cartilage
     """
     p = params or FemoralParams()
-    femur, pelvis = pair.femur, pair.pelvis
-    tm = pair.timings
-    name = "femoral"
-    t0 = time.perf_counter()
-    region, info = _attached_region(femur, pelvis, pair.to_pelvis, p.delta, p.trim_width,
-                                    name, ("femur", "pelvis"))
-    info["initial_area"] = _step_area(femur, region)
-    tm["femoral: filter, trim"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    # curvature on the part of the femur the growth may reach
-    seed_pts = femur.points[region_vertices(femur, region)]
-    dnear, _ = cKDTree(seed_pts).query(femur.points, distance_upper_bound=p.growth_limit)
-    zone = np.isfinite(dnear)
-    zv = np.flatnonzero(zone)
-    k1, k2 = principal_curvatures(femur, p.curvature_radius, vertices=zv)
-    kv = np.full(femur.n_points, np.nan)
-    kv[zv] = curvature_measure(k1, k2, p.curvature_measure)
-    kf = kv[femur.faces].mean(axis=1)
-    allowed = np.isfinite(kf) & (kf >= p.kappa_min) & (kf <= p.kappa_max)
-    tm["femoral: curvature"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    grown = grow(femur, region, allowed)
-    grown = remove_ears(femur, grown)
-    info["grown_area"] = _step_area(femur, grown)
-    info["head_curvature_median"] = float(np.nanmedian(kf[region]))
-    normals = smooth_vertex_normals(femur)
-    verts, t, is_ext = _thickness_field(femur, grown, region, pair.to_pelvis,
-                                        p.thickness_factor, p.blend_order, p.rim_thickness)
-    tm["femoral: extrude, blend"] = time.perf_counter() - t0
-    return Cartilage(name, femur, np.flatnonzero(grown), verts, normals[verts], t, is_ext, p,
-                     info)
+    def grow_on_curvature(pair: BonePair, region: np.ndarray, info: dict
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """Step 2: grow the region over the head while the curvature allows it."""
+        femur = pair.femur
+        info["initial_area"] = _step_area(femur, region)
+        t0 = time.perf_counter()
+        # curvature on the part of the femur the growth may reach
+        seed_pts = femur.points[region_vertices(femur, region)]
+        dnear, _ = cKDTree(seed_pts).query(femur.points, distance_upper_bound=p.growth_limit)
+        zv = np.flatnonzero(np.isfinite(dnear))
+        k1, k2 = principal_curvatures(femur, p.curvature_radius, vertices=zv)
+        kv = np.full(femur.n_points, np.nan)
+        kv[zv] = curvature_measure(k1, k2, p.curvature_measure)
+        kf = kv[femur.faces].mean(axis=1)
+        allowed = np.isfinite(kf) & (kf >= p.kappa_min) & (kf <= p.kappa_max)
+        pair.timings["femoral: curvature"] = time.perf_counter() - t0
+        grown = remove_ears(femur, grow(femur, region, allowed))
+        info["grown_area"] = _step_area(femur, grown)
+        info["head_curvature_median"] = float(np.nanmedian(kf[region]))
+        return grown, region
+
+    return _cartilage(pair, "femoral", p, grow_on_curvature)
 
 
 def acetabular_cartilage(pair: BonePair, params: AcetabularParams | None = None) -> Cartilage:
-    """Generate the acetabular (pelvic) cartilage.
-
-    Parameters
-    ----------
-    pair : BonePair
-        Pelvis (primary) and femur (secondary).
-    params : AcetabularParams, optional
-
-    Returns
-    -------
-    Cartilage
-    """
+    """Generate the acetabular (pelvic) cartilage on ``pair.pelvis`` (secondary: the femur):
+    no growth; the extruded part is the attached region less a rim band."""
     p = params or AcetabularParams()
-    pelvis, femur = pair.pelvis, pair.femur
-    tm = pair.timings
-    name = "acetabular"
-    t0 = time.perf_counter()
-    region, info = _attached_region(pelvis, femur, pair.to_femur, p.delta, p.trim_width,
-                                    name, ("pelvis", "femur"))
-    extrude = trim(pelvis, region, p.extrusion_trim_width)
-    _check(extrude, name, "extrusion trimming",
-           f"extrusion_trim_width = {p.extrusion_trim_width} mm removed the whole "
-           f"{_step_area(pelvis, region):.0f} mm^2 region")
-    info["region_area"] = _step_area(pelvis, region)
-    info["extruded_area"] = _step_area(pelvis, extrude)
-    tm["acetabular: filter, trim"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    normals = smooth_vertex_normals(pelvis)
-    verts, t, is_ext = _thickness_field(pelvis, region, extrude, pair.to_femur,
-                                        p.thickness_factor, p.blend_order, p.rim_thickness)
-    tm["acetabular: extrude, blend"] = time.perf_counter() - t0
-    return Cartilage(name, pelvis, np.flatnonzero(region), verts, normals[verts], t, is_ext,
-                     p, info)
+
+    def trim_for_extrusion(pair: BonePair, region: np.ndarray, info: dict
+                           ) -> tuple[np.ndarray, np.ndarray]:
+        pelvis = pair.pelvis
+        extrude = trim(pelvis, region, p.extrusion_trim_width)
+        _check(extrude, "acetabular", "extrusion trimming",
+               f"extrusion_trim_width = {p.extrusion_trim_width} mm removed the whole "
+               f"{_step_area(pelvis, region):.0f} mm^2 region")
+        info["region_area"] = _step_area(pelvis, region)
+        info["extruded_area"] = _step_area(pelvis, extrude)
+        return region, extrude
+
+    return _cartilage(pair, "acetabular", p, trim_for_extrusion)

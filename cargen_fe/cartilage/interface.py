@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import CartilageError
 from ..geometry.distance import SurfaceDistance, WindingNumbers
 from ..geometry.intersect import intersecting_pairs
+from ..records import Record
 from ..surface import Surface
 from .hip import BonePair
 from .model import Cartilage
@@ -41,7 +42,7 @@ MIN_THICKNESS = 1e-3
 
 
 @dataclass(frozen=True)
-class InterfaceReport:
+class InterfaceReport(Record):
     """What :func:`resolve_interface` did and what the final checks found."""
 
     clipped_femoral: int
@@ -54,10 +55,6 @@ class InterfaceReport:
     bone_penetrations: int
     clearance_violations: int
     min_separation: float
-
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 
 def inside_mask(surface: Surface, q: np.ndarray, *, distance: SurfaceDistance | None = None,

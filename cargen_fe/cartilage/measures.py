@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..geometry.distance import SurfaceDistance
+from ..records import Record
 from .model import Cartilage
 
 __all__ = ["CartilageMeasures", "cartilage_measures", "contact_area", "format_table"]
 
 
 @dataclass(frozen=True)
-class CartilageMeasures:
+class CartilageMeasures(Record):
     """Per-cartilage measures (mm, mm^2, mm^3).
 
     ``mean_thickness`` is area-weighted over the footprint (independent of the mesh);
@@ -30,9 +31,6 @@ class CartilageMeasures:
     n_faces: int
     n_vertices: int
     rim_loops: int
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def _loops(c: Cartilage) -> int:

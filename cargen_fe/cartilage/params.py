@@ -50,7 +50,28 @@ def _check(obj: Any) -> None:
 
 
 @dataclass(frozen=True)
-class FemoralParams:
+class _Section:
+    """A parameter section: its values are range-checked when it is made."""
+
+    SECTION: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        _check(self)
+
+
+@dataclass(frozen=True)
+class _Layer(_Section):
+    """What both hip cartilages take: the attached region and the thickness."""
+
+    delta: float = 3.0
+    trim_width: float = 0.0
+    thickness_factor: float = 0.5
+    blend_order: int = 2
+    rim_thickness: float = 0.1
+
+
+@dataclass(frozen=True)
+class FemoralParams(_Layer):
     """Femoral cartilage (primary bone: femur; secondary: pelvis).
 
     Attributes
@@ -89,16 +110,10 @@ class FemoralParams:
     kappa_min: float = 0.026
     kappa_max: float = math.inf
     growth_limit: float = 35.0
-    thickness_factor: float = 0.5
-    blend_order: int = 2
-    rim_thickness: float = 0.1
-
-    def __post_init__(self) -> None:
-        _check(self)
 
 
 @dataclass(frozen=True)
-class AcetabularParams:
+class AcetabularParams(_Layer):
     """Acetabular (pelvic) cartilage (primary bone: pelvis; secondary: femur).
 
     Attributes
@@ -117,19 +132,11 @@ class AcetabularParams:
 
     SECTION: ClassVar[str] = "acetabular"
 
-    delta: float = 3.0
-    trim_width: float = 0.0
     extrusion_trim_width: float = 1.5
-    thickness_factor: float = 0.5
-    blend_order: int = 2
-    rim_thickness: float = 0.1
-
-    def __post_init__(self) -> None:
-        _check(self)
 
 
 @dataclass(frozen=True)
-class InterfaceParams:
+class InterfaceParams(_Section):
     """Cartilage-cartilage interface.
 
     Attributes
@@ -149,9 +156,6 @@ class InterfaceParams:
     clearance: float = 0.0
     contact_tolerance: float = 0.1
     max_iterations: int = 30
-
-    def __post_init__(self) -> None:
-        _check(self)
 
 
 @dataclass(frozen=True)

@@ -52,10 +52,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def options_from_args(args: argparse.Namespace):
     from ..meshing.hip import HipMeshOptions
     from ..pipeline import PipelineOptions
-    from ..stages import SolveOptions
+    from ..stages import CartilageOptions, SolveOptions
 
     return PipelineOptions(
-        params=params_from_args(args, BOTH), units=args.units,
+        cartilage=CartilageOptions(params_from_args(args, BOTH), args.units),
         mesh=HipMeshOptions(backend=args.backend, layers=args.layers,
                             cell_type=args.cartilage_cell),
         scenario=scenario_from_args(args, BOTH), solve=args.solve,

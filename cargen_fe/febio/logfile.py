@@ -29,10 +29,12 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
 from ..errors import ResultsError
+from ..records import Record
 
 __all__ = [
     "LogBlock",
@@ -253,6 +255,15 @@ def _parse_rows(rows: list[str], k: int, path: Path, line: int,
     return table[:, 0].astype(np.int64), np.ascontiguousarray(table[:, 1:])
 
 
+def _read_text(path: Path, what: str) -> str:
+    try:
+        return path.read_text(encoding="utf-8", errors="replace")
+    except FileNotFoundError:
+        raise ResultsError(f"{path}: {what} not found") from None
+    except OSError as exc:
+        raise ResultsError(f"{path}: cannot read {what}: {exc}") from None
+
+
 def read_logfile(path: str | os.PathLike[str], *, kind: str = "", set_name: str = "",
                  delim: str | None = None) -> LogData:
     """Read a logfile data file; see :func:`parse_logfile`.
@@ -263,20 +274,15 @@ def read_logfile(path: str | os.PathLike[str], *, kind: str = "", set_name: str 
         The file is missing or malformed.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise ResultsError(f"{path}: logfile not found") from None
-    except OSError as exc:
-        raise ResultsError(f"{path}: cannot read logfile: {exc}") from None
-    return parse_logfile(text, path, kind=kind, set_name=set_name, delim=delim)
+    return parse_logfile(_read_text(path, "logfile"), path, kind=kind, set_name=set_name,
+                         delim=delim)
 
 
 # --- the main .log -----------------------------------------------------------------------
 
 
 @dataclass(frozen=True, eq=False)
-class FebioLog:
+class FebioLog(Record):
     """What a run's ``.log`` (or its standard output) says about how it went.
 
     Parameters
@@ -328,6 +334,8 @@ class FebioLog:
     total_rhs: int | None = None
     elapsed_seconds: float | None = None
 
+    JSON_EXTRA: ClassVar[tuple[str, ...]] = ("last_converged_time", "last_failed_time")
+
     @property
     def last_converged_time(self) -> float:
         """Time of the last converged step (0.0 when none)."""
@@ -337,27 +345,6 @@ class FebioLog:
     def last_failed_time(self) -> float | None:
         return float(self.failed_times[-1]) if self.failed_times.size else None
 
-    def to_dict(self) -> dict:
-        return {
-            "termination": self.termination,
-            "version": self.version,
-            "input_failed": self.input_failed,
-            "last_converged_time": self.last_converged_time,
-            "last_failed_time": self.last_failed_time,
-            "n_converged_steps": int(self.converged_times.size),
-            "n_failed_attempts": int(self.failed_times.size),
-            "errors": list(self.errors),
-            "warnings": list(self.warnings),
-            "negative_jacobians": self.negative_jacobians,
-            "negative_jacobian_elements": self.negative_jacobian_elements.tolist(),
-            "max_retries_reached": self.max_retries_reached,
-            "max_reformations_reached": self.max_reformations_reached,
-            "time_steps_completed": self.time_steps_completed,
-            "total_iterations": self.total_iterations,
-            "total_reformations": self.total_reformations,
-            "total_rhs": self.total_rhs,
-            "elapsed_seconds": self.elapsed_seconds,
-        }
 
 
 _NUM = r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?nan|[-+]?inf)"
@@ -461,14 +448,7 @@ def read_febio_log(path: str | os.PathLike[str]) -> FebioLog:
     ResultsError
         The file is missing or unreadable.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise ResultsError(f"{path}: FEBio log not found") from None
-    except OSError as exc:
-        raise ResultsError(f"{path}: cannot read FEBio log: {exc}") from None
-    return parse_febio_log(text)
+    return parse_febio_log(_read_text(Path(path), "FEBio log"))
 
 
 def read_declared_logfiles(specs, folder: str | os.PathLike[str], *,

@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FebioNotFoundError, InputError, SolverError
+from ..records import Record
 from .febfile import read_feb_info
 from .logfile import FebioLog, parse_febio_log
 
@@ -184,7 +185,7 @@ def _version_tuple(v: str | None) -> tuple[int, ...]:
 
 
 @dataclass(frozen=True, eq=False)
-class RunOutcome:
+class RunOutcome(Record):
     """How a run ended, in words and machine-readable fields.
 
     Parameters
@@ -228,21 +229,6 @@ class RunOutcome:
     @property
     def ok(self) -> bool:
         return self.status == NORMAL
-
-    def to_dict(self) -> dict:
-        return {
-            "status": self.status,
-            "message": self.message,
-            "exit_code": self.exit_code,
-            "time_reached": self.time_reached,
-            "final_time": self.final_time,
-            "failed_time": self.failed_time,
-            "reasons": list(self.reasons),
-            "negative_jacobians": self.negative_jacobians,
-            "negative_jacobian_elements": self.negative_jacobian_elements.tolist(),
-            "errors": list(self.errors),
-            "log": self.log.to_dict() if self.log is not None else None,
-        }
 
 
 def _fmt_t(t: float | None) -> str:

@@ -29,7 +29,7 @@ import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from .._atomic import write_text_atomic
 from ..config import load_toml_overrides, override, to_toml
@@ -100,6 +100,37 @@ def _check_positive(owner: str, key: str, value: float, allow_zero: bool = False
 
 
 @dataclass(frozen=True)
+class _Contact:
+    """What the tied and the sliding contact share (augmented Lagrangian, auto penalty
+    scale, search); see :class:`TiedContact` and :class:`SlidingContact`."""
+
+    OWNER: ClassVar[str] = ""
+    TYPES: ClassVar[tuple[str, ...]] = ()
+
+    type: str = ""
+    laugon: str = "AUGLAG"
+    penalty: float = 5.0
+    auto_penalty: bool = True
+    tolerance: float = 0.1
+    search_tolerance: float = 0.01
+    search_radius: float = 1.0
+    minaug: int = 0
+    maxaug: int = 10
+
+    def __post_init__(self) -> None:
+        owner = self.OWNER
+        _check_choice(owner, "type", self.type, self.TYPES)
+        _check_choice(owner, "laugon", self.laugon, LAUGON)
+        _check_positive(owner, "penalty", self.penalty)
+        _check_positive(owner, "tolerance", self.tolerance, allow_zero=True)
+        _check_positive(owner, "search_tolerance", self.search_tolerance)
+        _check_positive(owner, "search_radius", self.search_radius)
+        if not 0 <= self.minaug <= self.maxaug:
+            raise InputError(f"scenario [{owner}] minaug = {self.minaug}, maxaug = "
+                             f"{self.maxaug}: need 0 <= minaug <= maxaug")
+
+
+@dataclass(frozen=True)
 class Materials:
     """Isotropic materials of bone and cartilage (E in MPa).
 
@@ -132,7 +163,7 @@ class Materials:
 
 
 @dataclass(frozen=True)
-class TiedContact:
+class TiedContact(_Contact):
     """Bone-cartilage tie, one per side (femur and pelvis).
 
     Primary is the cartilage ``base`` and secondary the bone ``footprint``: the cartilage is the
@@ -154,30 +185,14 @@ class TiedContact:
     facet area, V the volume of the element under it) and writes ``penalty`` times that.
     """
 
-    type: str = "tied-elastic"
-    laugon: str = "AUGLAG"
-    penalty: float = 5.0
-    auto_penalty: bool = True
-    tolerance: float = 0.1
-    search_tolerance: float = 0.01
-    search_radius: float = 1.0
-    minaug: int = 0
-    maxaug: int = 10
+    OWNER: ClassVar[str] = "tied"
+    TYPES: ClassVar[tuple[str, ...]] = TIED_TYPES
 
-    def __post_init__(self) -> None:
-        _check_choice("tied", "type", self.type, TIED_TYPES)
-        _check_choice("tied", "laugon", self.laugon, LAUGON)
-        _check_positive("tied", "penalty", self.penalty)
-        _check_positive("tied", "tolerance", self.tolerance, allow_zero=True)
-        _check_positive("tied", "search_tolerance", self.search_tolerance)
-        _check_positive("tied", "search_radius", self.search_radius)
-        if not 0 <= self.minaug <= self.maxaug:
-            raise InputError(f"scenario [tied] minaug = {self.minaug}, maxaug = {self.maxaug}: "
-                             "need 0 <= minaug <= maxaug")
+    type: str = "tied-elastic"
 
 
 @dataclass(frozen=True)
-class SlidingContact:
+class SlidingContact(_Contact):
     """Cartilage-cartilage contact: frictionless, augmented Lagrangian.
 
     ``penalty`` is the ``auto_penalty`` scale factor. FEBio's auto penalty of a facet is the
@@ -201,31 +216,19 @@ class SlidingContact:
     pressure and area in the logfiles.
     """
 
+    OWNER: ClassVar[str] = "sliding"
+    TYPES: ClassVar[tuple[str, ...]] = SLIDING_TYPES
+
     type: str = "sliding-elastic"
-    laugon: str = "AUGLAG"
-    penalty: float = 5.0
-    auto_penalty: bool = True
     tolerance: float = 0.2
     gaptol: float = 0.0
-    search_tolerance: float = 0.01
-    search_radius: float = 1.0
     two_pass: bool = False
     primary: str = "auto"
-    minaug: int = 0
-    maxaug: int = 10
 
     def __post_init__(self) -> None:
-        _check_choice("sliding", "type", self.type, SLIDING_TYPES)
-        _check_choice("sliding", "laugon", self.laugon, LAUGON)
+        super().__post_init__()
         _check_choice("sliding", "primary", self.primary, PRIMARY_CHOICES)
-        _check_positive("sliding", "penalty", self.penalty)
-        _check_positive("sliding", "tolerance", self.tolerance, allow_zero=True)
         _check_positive("sliding", "gaptol", self.gaptol, allow_zero=True)
-        _check_positive("sliding", "search_tolerance", self.search_tolerance)
-        _check_positive("sliding", "search_radius", self.search_radius)
-        if not 0 <= self.minaug <= self.maxaug:
-            raise InputError(f"scenario [sliding] minaug = {self.minaug}, maxaug = "
-                             f"{self.maxaug}: need 0 <= minaug <= maxaug")
 
 
 @dataclass(frozen=True)

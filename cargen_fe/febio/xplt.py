@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
+from typing import TypeVar
 
 import numpy as np
 
@@ -179,6 +180,18 @@ _ZSTEP = 1 << 22  # bytes of compressed input handed to zlib at a time
 
 
 # --- data types --------------------------------------------------------------------------
+
+
+T = TypeVar("T")
+
+
+def named(items: Sequence[T], name: str, what: str, key: str = "name") -> T:
+    """The item whose ``key`` attribute is ``name``; KeyError listing the names otherwise."""
+    for item in items:
+        if getattr(item, key) == name:
+            return item
+    names = ", ".join(str(getattr(i, key)) for i in items) or "none"
+    raise KeyError(f"no {what} {name!r}; {what}s: {names}")
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -358,16 +371,10 @@ class PlotMesh:
         return sum(d.n_elements for d in self.domains)
 
     def domain(self, name: str) -> PlotDomain:
-        for d in self.domains:
-            if d.name == name:
-                return d
-        raise KeyError(f"no domain {name!r}; domains: {', '.join(self.domain_names)}")
+        return named(self.domains, name, "domain")
 
     def surface(self, name: str) -> PlotSurface:
-        for s in self.surfaces:
-            if s.name == name:
-                return s
-        raise KeyError(f"no surface {name!r}; surfaces: {', '.join(self.surface_names)}")
+        return named(self.surfaces, name, "surface")
 
     @property
     def domain_names(self) -> tuple[str, ...]:

@@ -26,6 +26,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import MeshingError
 
 __all__ = ["run_in_child"]
@@ -149,3 +151,42 @@ def run_in_child(func: Callable, *args: Any, label: str, tool: str, timeout: flo
             proc.kill()
             proc.join(5)
         shutil.rmtree(workdir, ignore_errors=True)
+
+
+def orient_positive(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, int]:
+    """Swap two nodes of every negatively oriented tet; return the tets and how many flipped."""
+    t = np.array(tets, dtype=np.int64)
+    if not len(t):
+        return t, 0
+    p = np.asarray(points, dtype=np.float64)
+    a, b, c, d = (p[t[:, k]] for k in range(4))
+    vol = np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a))
+    neg = vol < 0
+    t[neg, 1], t[neg, 2] = t[neg, 2].copy(), t[neg, 1].copy()
+    return t, int(neg.sum())
+
+
+def as_mesh(nodes: Any, tets: Any) -> tuple[np.ndarray, np.ndarray]:
+    """A mesher's output as C-contiguous ``(n, 3) float64`` nodes and ``(k, 4) int64`` tets."""
+    return np.ascontiguousarray(nodes, dtype=np.float64), np.ascontiguousarray(tets,
+                                                                               dtype=np.int64)
+
+
+def tetrahedralize_in_child(func: Callable, points: np.ndarray, faces: np.ndarray,
+                            opts: dict, *, label: str, tool: str, timeout: float,
+                            isolate: bool = True) -> tuple[np.ndarray, np.ndarray, int]:
+    """Run a mesher ``func(points, faces, opts)`` in a child process (see
+    :func:`run_in_child`); return its nodes, its tets positively oriented, and how many tets
+    had to be reoriented.
+
+    Raises
+    ------
+    MeshingError
+        As :func:`run_in_child`, or when the mesher returned no tetrahedra.
+    """
+    nodes, tets = run_in_child(func, np.asarray(points), np.asarray(faces), opts, label=label,
+                               tool=tool, timeout=timeout, isolate=isolate)
+    if not len(tets):
+        raise MeshingError(f"{label}: {tool} returned no tetrahedra")
+    tets, flipped = orient_positive(nodes, tets)
+    return nodes, tets, flipped

@@ -22,14 +22,13 @@ repair succeeds.
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MeshingError
+from ..records import Record
 from ..surface import Surface
-from ._child import run_in_child
-from .tetgen_backend import orient_positive
+from ._child import as_mesh, tetrahedralize_in_child
 
 __all__ = ["FtetwildOptions", "tetrahedralize"]
 
@@ -37,7 +36,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class FtetwildOptions:
+class FtetwildOptions(Record):
     """fTetWild settings.
 
     Parameters
@@ -60,9 +59,6 @@ class FtetwildOptions:
     optimize: bool = True
     num_threads: int = 0
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 def _run_ftetwild(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np.ndarray,
                                                                              np.ndarray]:
@@ -75,8 +71,7 @@ def _run_ftetwild(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np
     # writable C-contiguous copies: the binding rejects read-only arrays
     nodes, tets = pytetwild.tetrahedralize(np.array(points, dtype=np.float64, order="C"),
                                            np.array(faces, dtype=np.int32, order="C"), **kw)
-    return np.ascontiguousarray(nodes, dtype=np.float64), np.ascontiguousarray(tets,
-                                                                               dtype=np.int64)
+    return as_mesh(nodes, tets)
 
 
 def tetrahedralize(surface: Surface, *, name: str | None = None,
@@ -108,17 +103,14 @@ def tetrahedralize(surface: Surface, *, name: str | None = None,
     """
     label = name or surface.name
     opts = options or FtetwildOptions()
-    nodes, tets = run_in_child(_run_ftetwild, np.asarray(surface.points),
-                               np.asarray(surface.faces), opts.to_dict(), label=label,
-                               tool="fTetWild", timeout=timeout, isolate=isolate)
-    if not len(tets):
-        raise MeshingError(f"{label}: fTetWild returned no tetrahedra")
+    nodes, tets, flipped = tetrahedralize_in_child(
+        _run_ftetwild, surface.points, surface.faces, opts.to_dict(), label=label,
+        tool="fTetWild", timeout=timeout, isolate=isolate)
     used = np.unique(tets)
     if len(used) < len(nodes):
         remap = np.full(len(nodes), -1, dtype=np.int64)
         remap[used] = np.arange(len(used))
         nodes, tets = nodes[used], remap[tets]
-    tets, flipped = orient_positive(nodes, tets)
     log.info("%s: fTetWild: %d nodes, %d tets (%d reoriented)", label, len(nodes), len(tets),
              flipped)
     return nodes, tets

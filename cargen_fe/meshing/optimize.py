@@ -27,11 +27,12 @@ from __future__ import annotations
 
 import logging
 from collections import defaultdict
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
+from ..records import Record
 from ..topology import boundary_faces, cell_edges
 
 __all__ = ["tet_q", "ImproveReport", "improve_tets"]
@@ -82,7 +83,7 @@ def _q_from_coords(x: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class ImproveReport:
+class ImproveReport(Record):
     """What :func:`improve_tets` did."""
 
     bad_before: int
@@ -97,8 +98,6 @@ class ImproveReport:
     passes: int
     edge_splits: int = 0
 
-    def to_dict(self) -> dict:
-        return asdict(self)
 
     def summary(self) -> str:
         return (f"bad tets {self.bad_before} -> {self.bad_after} (q {self.q_min_before:.3f} -> "
@@ -268,10 +267,14 @@ class _Work:
             self.counts["smoothed"] += 1
         return improved
 
+    def around(self, a: int, b: int) -> list[int]:
+        """The live tets around edge ``a``-``b``."""
+        return [ti for ti in (self.vt[a] & self.vt[b]) if self.is_alive(ti)]
+
     def remove_edge(self, a: int, b: int) -> bool:
         if not (self.core[a] or self.core[b]):
             return False
-        around = [ti for ti in (self.vt[a] & self.vt[b]) if self.is_alive(ti)]
+        around = self.around(a, b)
         n = len(around)
         if n < 3 or n > 7:
             return False
@@ -343,7 +346,7 @@ class _Work:
         """Split an interior edge at a new free vertex and place it for the best star."""
         if not (self.core[a] and self.core[b]):
             return False
-        around = [ti for ti in (self.vt[a] & self.vt[b]) if self.is_alive(ti)]
+        around = self.around(a, b)
         if len(around) < 3:
             return False
         # the ring must close (interior edge)
@@ -413,12 +416,6 @@ class _Work:
         self.counts["boundary_removed"] += 1
         self.volume_removed += vol
         return True
-
-
-def _with(coords: np.ndarray, pos: np.ndarray, x: np.ndarray) -> np.ndarray:
-    out = coords.copy()
-    out[pos] = x
-    return out
 
 
 def _orient(p, a, b, c, d) -> float:

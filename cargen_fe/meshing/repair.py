@@ -36,7 +36,7 @@ Examples
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -44,6 +44,7 @@ import scipy.sparse as sp
 from ..cleaning import triangle_angles
 from ..errors import MeshingError
 from ..geometry.intersect import intersecting_pairs
+from ..records import Record
 from ..surface import Surface
 
 __all__ = ["RepairReport", "RepairResult", "repair_surface", "triangle_min_angles"]
@@ -59,7 +60,7 @@ def triangle_min_angles(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class RepairReport:
+class RepairReport(Record):
     """What :func:`repair_surface` changed (all lengths in mm)."""
 
     intersections_before: int
@@ -78,8 +79,6 @@ class RepairReport:
     rounds: int
     locked_vertices: int
 
-    def to_dict(self) -> dict:
-        return asdict(self)
 
     def summary(self) -> str:
         return (f"self-intersecting pairs {self.intersections_before} -> "

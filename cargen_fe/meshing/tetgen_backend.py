@@ -35,21 +35,22 @@ Examples
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import MeshingError
+from ..records import Record
 from ..surface import Surface
-from ._child import run_in_child
+from ._child import as_mesh, tetrahedralize_in_child
 
-__all__ = ["TetgenOptions", "tetrahedralize", "orient_positive"]
+__all__ = ["TetgenOptions", "tetrahedralize"]
 
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class TetgenOptions:
+class TetgenOptions(Record):
     """TetGen settings (see the TetGen manual for the switches).
 
     Parameters
@@ -76,8 +77,6 @@ class TetgenOptions:
     preserve_surface: bool = True
     steiner_left: int = 1_000_000
 
-    def to_dict(self) -> dict:
-        return asdict(self)
 
     def switches(self) -> str:
         """The equivalent command-line switches (for logs)."""
@@ -87,19 +86,6 @@ class TetgenOptions:
         if self.preserve_surface:
             s += "Y"
         return s
-
-
-def orient_positive(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, int]:
-    """Swap two nodes of every negatively oriented tet; return the tets and how many flipped."""
-    t = np.array(tets, dtype=np.int64)
-    if not len(t):
-        return t, 0
-    p = np.asarray(points, dtype=np.float64)
-    a, b, c, d = (p[t[:, k]] for k in range(4))
-    vol = np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a))
-    neg = vol < 0
-    t[neg, 1], t[neg, 2] = t[neg, 2].copy(), t[neg, 1].copy()
-    return t, int(neg.sum())
 
 
 def _run_tetgen(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -113,9 +99,7 @@ def _run_tetgen(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np.n
     if opts["max_volume"]:
         kw["maxvolume"] = opts["max_volume"]
     out = tg.tetrahedralize(**kw)
-    nodes, elems = out[0], out[1]
-    return np.ascontiguousarray(nodes, dtype=np.float64), np.ascontiguousarray(elems,
-                                                                               dtype=np.int64)
+    return as_mesh(out[0], out[1])
 
 
 def tetrahedralize(surface: Surface, *, name: str | None = None,
@@ -154,13 +138,9 @@ def tetrahedralize(surface: Surface, *, name: str | None = None,
     if not surface.is_closed:
         n_open = len(surface.boundary_edges)
         raise MeshingError(f"{label}: TetGen needs a closed surface; {n_open} boundary edges")
-    nodes, tets = run_in_child(_run_tetgen, np.asarray(surface.points), np.asarray(surface.faces),
-                               opts.to_dict(), label=label, tool="TetGen", timeout=timeout,
-                               isolate=isolate)
-    if not len(tets):
-        raise MeshingError(f"{label}: TetGen returned no tetrahedra (switches "
-                           f"{opts.switches()})")
-    tets, flipped = orient_positive(nodes, tets)
+    nodes, tets, flipped = tetrahedralize_in_child(
+        _run_tetgen, surface.points, surface.faces, opts.to_dict(), label=label,
+        tool="TetGen", timeout=timeout, isolate=isolate)
     if flipped:
         log.debug("%s: TetGen: reoriented %d tets", label, flipped)
     if opts.preserve_surface:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import CargenError, InputError
+from ..records import Record
 from .locate import ResultSet
 from .summary import ResultsSummary, summarise
 from .tables import write_summary_csv, write_summary_json
@@ -26,7 +27,7 @@ logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class Outputs:
+class Outputs(Record):
     """Paths written by :func:`write_outputs` and the errors met on the way."""
 
     json: Path
@@ -34,11 +35,6 @@ class Outputs:
     pictures: tuple[Path, ...] = ()
     vtu: tuple[Path, ...] = ()
     errors: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict:
-        return {"json": str(self.json), "csv": str(self.csv),
-                "pictures": [str(p) for p in self.pictures],
-                "vtu": [str(p) for p in self.vtu], "errors": list(self.errors)}
 
 
 def summarise_results(rs: ResultSet, run: Mapping | None = None,

@@ -199,6 +199,18 @@ def _backend(backend: str | None) -> str:
     return b
 
 
+def _render(backend: str | None, path: Path, what: str, draw: Any) -> Path:
+    """Run ``draw(backend)``; any failure of the rendering stack becomes a ResultsError."""
+    b = _backend(backend)
+    try:
+        draw(b)
+    except ResultsError:
+        raise
+    except Exception as exc:  # rendering stacks raise anything
+        raise ResultsError(f"{path}: rendering {what} with {b} failed: {exc}") from exc
+    return path
+
+
 def picture_von_mises(plot: PlotFile, domain: str, path: str | os.PathLike[str], *,
                       state: int = -1, backend: str | None = None) -> Path:
     """Render von Mises stress on ``domain`` (deformed, state ``state``) to a PNG.
@@ -210,15 +222,9 @@ def picture_von_mises(plot: PlotFile, domain: str, path: str | os.PathLike[str],
     """
     path = Path(path)
     vm = _domain_von_mises(plot, domain, state)
-    b = _backend(backend)
-    try:
-        (_pv_domain if b == "pyvista" else _mpl_domain)(plot, domain, vm, state, path)
-    except ResultsError:
-        raise
-    except Exception as exc:  # rendering stacks raise anything
-        raise ResultsError(f"{path}: rendering von Mises of {domain} with {b} failed: "
-                           f"{exc}") from exc
-    return path
+    return _render(backend, path, f"von Mises of {domain}",
+                   lambda b: (_pv_domain if b == "pyvista" else _mpl_domain)(
+                       plot, domain, vm, state, path))
 
 
 def picture_contact_pressure(plot: PlotFile, surface: str, path: str | os.PathLike[str], *,
@@ -227,15 +233,9 @@ def picture_contact_pressure(plot: PlotFile, surface: str, path: str | os.PathLi
     path = Path(path)
     surf = plot.mesh.surface(surface)
     p = _surface_pressure(plot, surf, state)
-    b = _backend(backend)
-    try:
-        (_pv_surface if b == "pyvista" else _mpl_surface)(plot, surf, p, state, path)
-    except ResultsError:
-        raise
-    except Exception as exc:
-        raise ResultsError(f"{path}: rendering contact pressure of {surface} with {b} "
-                           f"failed: {exc}") from exc
-    return path
+    return _render(backend, path, f"contact pressure of {surface}",
+                   lambda b: (_pv_surface if b == "pyvista" else _mpl_surface)(
+                       plot, surf, p, state, path))
 
 
 def picture_histogram(plot: PlotFile, domain: str, path: str | os.PathLike[str], *,

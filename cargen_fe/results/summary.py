@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..febio.logfile import LogData
-from ..febio.xplt import PlotDomain, PlotFile, PlotSurface
+from ..febio.xplt import PlotDomain, PlotFile, PlotSurface, named
 from ..topology import face_neighbours
 
 __all__ = [
@@ -217,16 +217,10 @@ class StateSummary:
     reactions: tuple[ReactionStats, ...]
 
     def domain(self, name: str) -> DomainStats:
-        for d in self.domains:
-            if d.domain == name:
-                return d
-        raise KeyError(f"no stress summary for domain {name!r}")
+        return named(self.domains, name, "domain with a stress summary", key="domain")
 
     def surface(self, name: str) -> SurfaceStats:
-        for s in self.surfaces:
-            if s.surface == name:
-                return s
-        raise KeyError(f"no contact summary for surface {name!r}")
+        return named(self.surfaces, name, "surface with a contact summary", key="surface")
 
     def to_dict(self) -> dict:
         return {"index": self.index, "time": _r(self.time, 9), "status": self.status,
