@@ -233,7 +233,7 @@ def test_shared_hip_bone(shared_bones, which):
     fp = _made_up_footprint(bone, other, delta)
     assert len(fp) > 1000
     t = time.perf_counter()
-    res = mesh_bone_detailed(bone, fp, f"{which}_bone", kind=which)
+    res = mesh_bone_detailed(bone, fp, f"{which}_bone", anatomy=which)
     dt = time.perf_counter() - t
     part = res.part
     rep = quality_report(part)
