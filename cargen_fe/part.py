@@ -12,7 +12,8 @@ from .surface import check_faces, check_points
 from .topology import CELL_NODES, SUPPORTED_CELL_TYPES
 
 __all__ = ["Part", "HIP_PARTS", "HIP_ROLES", "HIP_PART_OF", "FEMUR_BONE", "FEMUR_CART",
-           "PELVIS_CART", "PELVIS_BONE"]
+           "PELVIS_CART", "PELVIS_BONE", "SI_CART", "SACRUM_BONE", "SI_PARTS", "PRIMARY_BONE",
+           "SECONDARY_BONE", "GAP_CART"]
 
 # The parts of a hip model (the one place their names are spelled): FEBio domain names.
 FEMUR_BONE = "femur_bone"
@@ -27,6 +28,17 @@ HIP_ROLES = {FEMUR_BONE: "bone", FEMUR_CART: "cartilage", PELVIS_CART: "cartilag
 #: The part made of each bone and each cartilage.
 HIP_PART_OF = {"femur": FEMUR_BONE, "femoral": FEMUR_CART, "acetabular": PELVIS_CART,
                "pelvis": PELVIS_BONE}
+
+# The gap joints' parts (issue 9): the sacroiliac layer and the sacrum added to a hip model,
+# and the three parts of a gap joint meshed on its own.
+SI_CART = "si_cart"
+SACRUM_BONE = "sacrum_bone"
+#: The parts a hip model with the sacrum adds, in the order they are written.
+SI_PARTS = (SI_CART, SACRUM_BONE)
+PRIMARY_BONE = "primary_bone"
+SECONDARY_BONE = "secondary_bone"
+#: The layer part of each gap joint.
+GAP_CART = {"sacroiliac": SI_CART, "pubic": "pubic_cart"}
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,7 +23,8 @@ import numpy as np
 
 from .surface import Surface
 
-__all__ = ["HipPhantom", "hip_phantom", "revolve"]
+__all__ = ["HipPhantom", "hip_phantom", "revolve", "revolve_segments", "GapPhantom",
+           "gap_phantom", "cap_plate", "sacrum_phantom"]
 
 
 def _resample(profile: np.ndarray, h: float) -> np.ndarray:
@@ -75,7 +76,19 @@ def revolve(profile: np.ndarray, h: float, name: str = "surface") -> Surface:
     Surface
         Closed and outward oriented.
     """
-    prof = _resample(np.asarray(profile, dtype=np.float64), h)
+    return _revolve_sampled(_resample(np.asarray(profile, dtype=np.float64), h), h, name)
+
+
+def revolve_segments(segments: list[np.ndarray], h: float, name: str = "surface") -> Surface:
+    """Like :func:`revolve`, but each ``(r, z)`` segment is resampled on its own, so the
+    corners between segments stay exact (a plate's rim edges)."""
+    parts = [_resample(np.asarray(seg, dtype=np.float64), h) for seg in segments]
+    return _revolve_sampled(np.vstack([parts[0], *(q[1:] for q in parts[1:])]), h, name)
+
+
+def _revolve_sampled(prof: np.ndarray, h: float, name: str) -> Surface:
+    """Revolve a profile already sampled at about ``h`` (first and last point on the axis)."""
+    prof = prof.copy()
     prof[0, 0] = prof[-1, 0] = 0.0
     pts = []
     rings = []
@@ -194,3 +207,103 @@ def hip_phantom(edge_length: float = 1.5, *, head_radius: float = 24.0, gap: flo
     pelvis_prof = np.vstack([socket, lip[1:], outer[1:]])
     pelvis = revolve(pelvis_prof, edge_length, "phantom pelvis")
     return HipPhantom(femur, pelvis, R, gap, neck_angle, fovea_angle, fossa_angle, rim_angle)
+
+
+# ----------------------------------------------------------------------------- gap joints
+def cap_plate(r_in: float, r_out: float, alpha: float, h: float, name: str) -> Surface:
+    """A plate between two concentric spheres about the origin: polar angle 0..``alpha``
+    (from +z), a conical rim, triangles of about ``h`` mm with exact rim corners."""
+    def arc(radius: float, a0: float, a1: float) -> np.ndarray:
+        t = np.linspace(a0, a1, 400)
+        return np.c_[radius * np.sin(t), radius * np.cos(t)]
+
+    rim = np.array([[r_out * np.sin(alpha), r_out * np.cos(alpha)],
+                    [r_in * np.sin(alpha), r_in * np.cos(alpha)]])
+    return revolve_segments([arc(r_out, 0.0, alpha), rim, arc(r_in, alpha, 0.0)], h, name)
+
+
+@dataclass(frozen=True)
+class GapPhantom:
+    """Two concentric spherical-cap plates with a gap of known width between them.
+
+    The primary plate's outer sphere (``radius``) faces the secondary plate's inner sphere
+    (``radius + gap``); the secondary overhangs the primary, so every primary face of the
+    outer sphere lies exactly ``gap`` from the secondary. The gap layer then has, exactly:
+    :attr:`area_primary`, :attr:`area_secondary`, thickness ``gap`` and :attr:`volume`.
+    """
+
+    primary: Surface
+    secondary: Surface
+    radius: float
+    gap: float
+    alpha: float
+
+    @property
+    def area_primary(self) -> float:
+        """Area of the primary's outer cap (mm^2): 2 pi R^2 (1 - cos alpha)."""
+        return float(2 * np.pi * self.radius ** 2 * (1 - np.cos(self.alpha)))
+
+    @property
+    def area_secondary(self) -> float:
+        """Area of the same cap on the secondary's inner sphere (mm^2)."""
+        return float(2 * np.pi * (self.radius + self.gap) ** 2 * (1 - np.cos(self.alpha)))
+
+    @property
+    def volume(self) -> float:
+        """Volume of the spherical shell sector between them (mm^3)."""
+        return float(2 * np.pi / 3 * (1 - np.cos(self.alpha))
+                     * ((self.radius + self.gap) ** 3 - self.radius ** 3))
+
+    def torsion_torque(self, shear_modulus: float, angle: float) -> float:
+        """Torque (N mm) that turns the secondary by ``angle`` (rad) about z with the primary
+        held, the layer linear elastic with ``shear_modulus`` (MPa), both plates rigid.
+
+        Exact elasticity solution between concentric spheres: ``u_phi = (A r + B / r^2)
+        sin(theta)`` with ``u = 0`` at ``R`` and ``angle (R + g) sin(theta)`` at ``R + g``
+        (the conical rim is traction free), so ``A = angle / (1 - (R / (R + g))^3)`` and
+        ``M = 6 pi mu A R^3 (2/3 - cos a + cos^3 a / 3)``.
+        """
+        r, g, a = self.radius, self.gap, self.alpha
+        amp = angle / (1.0 - (r / (r + g)) ** 3)
+        return float(6 * np.pi * shear_modulus * amp * r ** 3
+                     * (2.0 / 3.0 - np.cos(a) + np.cos(a) ** 3 / 3.0))
+
+
+def gap_phantom(edge_length: float = 1.5, *, gap: float = 3.0, radius: float = 40.0,
+                plate_thickness: float = 6.0, alpha: float = np.radians(30.0),
+                overhang: float = np.radians(10.0)) -> GapPhantom:
+    """Two offset curved plates with a gap of known width: the gap joints' phantom.
+
+    Parameters
+    ----------
+    edge_length : float
+        Target triangle edge length (mm).
+    gap : float
+        Width of the joint space (mm).
+    radius : float
+        Radius of the primary plate's outer sphere (mm).
+    plate_thickness : float
+        Thickness of each plate (mm).
+    alpha : float
+        Half-angle (rad) of the primary plate; the secondary spans ``alpha + overhang``.
+
+    Examples
+    --------
+    >>> ph = gap_phantom(3.0)
+    >>> ph.primary.is_closed and ph.secondary.is_closed, round(ph.area_primary)
+    (True, 1347)
+    """
+    prim = cap_plate(radius - plate_thickness, radius, alpha, edge_length, "phantom primary")
+    sec = cap_plate(radius + gap, radius + gap + plate_thickness, alpha + overhang,
+                    edge_length, "phantom secondary")
+    return GapPhantom(prim, sec, radius, gap, alpha)
+
+
+def sacrum_phantom(edge_length: float = 1.5, *, pelvis_outer_radius: float = 46.0,
+                   gap: float = 2.0, thickness: float = 8.0,
+                   alpha: float = np.radians(35.0)) -> Surface:
+    """A "sacrum" for the hip phantom: a cap plate over the top (+z) of the phantom pelvis's
+    outer sphere, ``gap`` mm from it, so the phantom has a sacroiliac-like gap joint of known
+    width (the demo's ``--joints all``)."""
+    r_in = pelvis_outer_radius + gap
+    return cap_plate(r_in, r_in + thickness, alpha, edge_length, "phantom sacrum")

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from . import stages
+from .cartilage.gap_params import gap_params_to_toml
 from .cartilage.params import params_to_toml
 from .errors import CargenError, PipelineError
 from .febio.runner import febio_version, find_febio
@@ -156,7 +157,8 @@ def _solve_progress(say: Progress) -> Callable[[float, float | None], None]:
 def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
                  options: PipelineOptions | None = None, *,
                  progress: Progress | None = None,
-                 stop_after: str | None = None) -> PipelineResult:
+                 stop_after: str | None = None,
+                 sacrum: str | Path | None = None) -> PipelineResult:
     """Run the pipeline; see the module docstring.
 
     Parameters
@@ -170,6 +172,10 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
         Receives one line per event.
     stop_after : str, optional
         Last stage to run.
+    sacrum : path-like, optional
+        The sacrum: the sacroiliac layer (pelvis to sacrum) and the sacrum are generated,
+        meshed and put in the model, the layer tied to both bones, and the sacrum is driven
+        instead of the pelvis (see the README, "The FEBio model with the sacrum").
 
     Returns
     -------
@@ -188,20 +194,27 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
     femur, pelvis = Path(femur), Path(pelvis)
     folders = {k: outdir / v for k, v in STAGES.items()}
 
-    for p in (femur, pelvis):
+    bones = [femur, pelvis] + ([Path(sacrum)] if sacrum is not None else [])
+    for p in bones:
         if not p.is_file():
             raise PipelineError("cartilage", f"{p}: file not found", "check the path")
+    config: dict[str, Any] = {"params_toml": params_to_toml(opt.cartilage.params),
+                              "units": opt.cartilage.units}
+    if sacrum is not None:
+        config["gap_params_toml"] = gap_params_to_toml(opt.cartilage.gap_params)
     res.stages["cartilage"] = _run_stage(
-        "cartilage", outdir, [femur, pelvis],
-        {"params_toml": params_to_toml(opt.cartilage.params), "units": opt.cartilage.units},
+        "cartilage", outdir, bones, config,
         lambda folder: stages.cartilage_stage(femur, pelvis, folder, opt.cartilage,
-                                              progress=say),
+                                              progress=say, sacrum=sacrum),
         opt.force, say)
     if stop_after == "cartilage":
         return res
 
+    mesh_inputs = [folders["cartilage"] / "cartilage.npz"]
+    if sacrum is not None:
+        mesh_inputs.append(folders["cartilage"] / stages.SACROILIAC_DIR / "gap.npz")
     res.stages["mesh"] = _run_stage(
-        "mesh", outdir, [folders["cartilage"] / "cartilage.npz"], _mesh_config(opt.mesh),
+        "mesh", outdir, mesh_inputs, _mesh_config(opt.mesh),
         lambda folder: stages.mesh_stage(folders["cartilage"], folder, opt.mesh, progress=say),
         opt.force, say)
     if stop_after == "mesh":

@@ -28,34 +28,49 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
+from .cartilage.gap import GapCartilage, generate_gap_cartilage
+from .cartilage.gap_checks import (
+    GapChecks,
+    GapMeasures,
+    gap_checks,
+    gap_measures,
+    require_gap_checks,
+)
+from .cartilage.gap_params import GapParams
+from .cartilage.gap_store import read_gap_dir, write_gap_dir
 from .cartilage.generate import HipCartilage, generate_hip_cartilage
 from .cartilage.params import HipParams
 from .cartilage.store import read_cartilage_dir, write_cartilage_dir
 from .errors import CargenError, InputError, QualityError, ValidationError
+from .febio.gap_writer import write_gap_feb
 from .febio.presolve import presolve_checks
 from .febio.runner import run_febio
 from .febio.scenario import Scenario, write_scenario
 from .febio.validate import Problem
 from .febio.writer import FebWriteResult, write_feb
 from .io import read_surface
+from .meshing.gap import mesh_gap, mesh_hip_with_sacrum
 from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
 from .meshing.quality import require_quality
 from .meshing.store import read_parts, write_parts, write_report_json, write_report_table
+from .part import PRIMARY_BONE
 from .render import quality_histograms
 from .results.locate import ResultSet, load_results
 from .results.outputs import Outputs, summarise_results, write_outputs
 from .results.summary import ResultsSummary
 from .results.tables import format_table
+from .surface import Surface
 
 __all__ = ["StageOutput", "CartilageOptions", "SolveOptions", "PresolveError",
            "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
-           "scenario_file_of"]
+           "scenario_file_of", "GapOptions", "GapLayer", "gap_stage", "SACROILIAC_DIR"]
 
 log = logging.getLogger(__name__)
 
@@ -101,16 +116,32 @@ class CartilageOptions:
         than 1 unit across).
     picture : bool
         Also render ``cartilage.png``.
+    gap_params : GapParams
+        Parameters of the sacroiliac layer (used when a sacrum is given).
     """
 
     params: HipParams = field(default_factory=HipParams)
     units: str = "auto"
     picture: bool = False
+    gap_params: GapParams = field(default_factory=GapParams)
+
+
+#: Where the cartilage stage puts the sacroiliac layer (a gap folder) when given a sacrum.
+SACROILIAC_DIR = "sacroiliac"
+
+
+def _read_bones(a: Path, b: Path, units: str, say: Progress) -> tuple[Any, Any, float]:
+    """Read and clean two bone files: ((surface, report), (surface, report), seconds)."""
+    t0 = time.perf_counter()
+    say(f"reading {a} and {b} ...")
+    ra, rb = read_surface(a, units), read_surface(b, units)
+    return ra, rb, time.perf_counter() - t0
 
 
 def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str],
                     outdir: str | os.PathLike[str], options: CartilageOptions | None = None,
-                    *, progress: Progress | None = None) -> StageOutput[HipCartilage]:
+                    *, progress: Progress | None = None,
+                    sacrum: str | os.PathLike[str] | None = None) -> StageOutput[HipCartilage]:
     """Read and clean the bones, generate both cartilages, write the cartilage folder.
 
     Parameters
@@ -122,20 +153,21 @@ def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str
     options : CartilageOptions, optional
     progress : callable, optional
         Receives one line per step.
+    sacrum : path-like, optional
+        The sacrum: the sacroiliac layer between the pelvis (primary) and the sacrum is
+        generated too and written as a gap folder in ``outdir/sacroiliac``
+        (see :mod:`cargen_fe.cartilage.gap_store`).
 
     Returns
     -------
     StageOutput
-        ``value`` the :class:`HipCartilage`; ``summary`` its measures.
+        ``value`` the :class:`HipCartilage`; ``summary`` its measures (and the sacroiliac
+        layer's under ``"sacroiliac"``).
     """
     opt = options or CartilageOptions()
     say = progress or _quiet
     femur, pelvis, outdir = Path(femur), Path(pelvis), Path(outdir)
-    t0 = time.perf_counter()
-    say(f"reading {femur} and {pelvis} ...")
-    fem, rep_f = read_surface(femur, opt.units)
-    pel, rep_p = read_surface(pelvis, opt.units)
-    t_read = time.perf_counter() - t0
+    (fem, rep_f), (pel, rep_p), t_read = _read_bones(femur, pelvis, opt.units, say)
     say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s); "
         "generating cartilage ...")
     hip = generate_hip_cartilage(fem, pel, opt.params)
@@ -147,7 +179,111 @@ def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str
         from .cartilage.picture import cartilage_picture
 
         written.append(cartilage_picture(hip, outdir / "cartilage.png"))
-    return StageOutput(hip, tuple(written), hip.measures_dict())
+    summary = hip.measures_dict()
+    stale = outdir / SACROILIAC_DIR
+    if sacrum is None and (stale / "gap.npz").exists():
+        shutil.rmtree(stale)  # an earlier run's layer: meshing would pick it up
+    if sacrum is not None:
+        sacrum = Path(sacrum)
+        say(f"reading {sacrum}; generating the sacroiliac layer ...")
+        t0 = time.perf_counter()
+        sac, rep_s = read_surface(sacrum, opt.units)
+        si = _gap_layer(pel, sac, "sacroiliac", opt.gap_params, time.perf_counter() - t0)
+        written += write_gap_dir(outdir / SACROILIAC_DIR, si.layer, opt.gap_params,
+                                 si.measures, si.checks, extra={
+                                     "inputs": {"primary": str(pelvis), "secondary": str(sacrum)},
+                                     "cleaning": {"secondary": rep_s.to_dict()}})
+        if opt.picture:
+            from .cartilage.gap_picture import gap_picture
+
+            written.append(gap_picture(si.layer, outdir / SACROILIAC_DIR / "cartilage.png"))
+        summary["sacroiliac"] = {**si.measures.to_dict(), "checks": si.checks.to_dict()}
+    return StageOutput(hip, tuple(written), summary)
+
+
+# ----------------------------------------------------------------------------- gap
+@dataclass(frozen=True)
+class GapOptions:
+    """Choices of the gap stage (``cargen-fe gap``).
+
+    Attributes
+    ----------
+    joint : {"sacroiliac", "pubic"}
+    params : GapParams
+    units : {"auto", "mm", "cm", "m"}
+    picture : bool
+        Also render ``cartilage.png``.
+    """
+
+    joint: str = "sacroiliac"
+    params: GapParams = field(default_factory=GapParams)
+    units: str = "auto"
+    picture: bool = False
+
+
+@dataclass(frozen=True, eq=False)
+class GapLayer:
+    """A checked gap layer with its measures (what :func:`gap_stage` makes)."""
+
+    layer: GapCartilage
+    measures: GapMeasures
+    checks: GapChecks
+
+
+def _gap_layer(primary: Surface, secondary: Surface, joint: str, params: GapParams,
+               read_seconds: float = 0.0) -> GapLayer:
+    """Generate, check (raising on a failed check) and measure a gap layer."""
+    gc = generate_gap_cartilage(primary, secondary, joint, params)
+    checks = gap_checks(gc)
+    require_gap_checks(gc, checks)
+    gc.info.setdefault("timings_s", {})["checks"] = checks.seconds
+    if read_seconds:
+        gc.info["timings_s"]["read and clean"] = read_seconds
+    return GapLayer(gc, gap_measures(gc), checks)
+
+
+def gap_stage(primary: str | os.PathLike[str], secondary: str | os.PathLike[str],
+              outdir: str | os.PathLike[str], options: GapOptions | None = None, *,
+              progress: Progress | None = None) -> StageOutput[GapLayer]:
+    """Read and clean two bones, generate the gap layer of a joint, check it, write the gap
+    folder (:mod:`cargen_fe.cartilage.gap_store`).
+
+    Parameters
+    ----------
+    primary, secondary : path-like
+        Sacroiliac: the hemipelvis and the sacrum; pubic: the left and the right hemipelvis.
+    outdir : path-like
+    options : GapOptions, optional
+    progress : callable, optional
+
+    Returns
+    -------
+    StageOutput
+        ``value`` the :class:`GapLayer`; ``summary`` its measures and checks.
+
+    Raises
+    ------
+    CartilageError
+        No joint, bones closer than the minimum thickness, or a failed check (nothing is
+        written then).
+    """
+    opt = options or GapOptions()
+    say = progress or _quiet
+    primary, secondary, outdir = Path(primary), Path(secondary), Path(outdir)
+    (prim, rep_p), (sec, rep_s), t_read = _read_bones(primary, secondary, opt.units, say)
+    say(f"  {prim.n_faces} and {sec.n_faces} faces ({t_read:.2f} s); generating the "
+        f"{opt.joint} layer ...")
+    gl = _gap_layer(prim, sec, opt.joint, opt.params, t_read)
+    written = write_gap_dir(outdir, gl.layer, opt.params, gl.measures, gl.checks, extra={
+        "inputs": {"primary": str(primary), "secondary": str(secondary)},
+        "cleaning": {"primary": rep_p.to_dict(), "secondary": rep_s.to_dict()}})
+    if opt.picture:
+        from .cartilage.gap_picture import gap_picture
+
+        written.append(gap_picture(gl.layer, outdir / "cartilage.png"))
+    summary = {**gl.measures.to_dict(), "checks": gl.checks.to_dict(),
+               "info": {k: v for k, v in gl.layer.info.items()}}
+    return StageOutput(gl, tuple(written), summary)
 
 
 # ----------------------------------------------------------------------------- mesh
@@ -156,6 +292,10 @@ def mesh_stage(cartilage_dir: str | os.PathLike[str], outdir: str | os.PathLike[
                progress: Progress | None = None) -> StageOutput[HipMesh]:
     """Mesh the bones and cartilages of a cartilage folder; write the mesh folder and the
     quality report.
+
+    A cartilage folder with a ``sacroiliac`` gap folder inside (``run --sacrum``) gives six
+    parts (the hip's four, ``si_cart`` and ``sacrum_bone``); a gap folder (``cargen-fe gap``)
+    gives the three parts of a gap joint (see :mod:`cargen_fe.meshing.gap`).
 
     Parameters
     ----------
@@ -181,7 +321,15 @@ def mesh_stage(cartilage_dir: str | os.PathLike[str], outdir: str | os.PathLike[
         raise InputError(f"--layers must be at least 1, got {opt.layers}")
     out = Path(outdir)
     t0 = time.perf_counter()
-    hm = mesh_hip(read_cartilage_dir(cartilage_dir), opt, progress=progress)
+    cdir = Path(cartilage_dir)
+    if (cdir / "gap.npz").exists() and not (cdir / "cartilage.npz").exists():
+        hm = mesh_gap(read_gap_dir(cdir).layer, opt, progress=progress)
+    elif (cdir / SACROILIAC_DIR / "gap.npz").exists():
+        hm = mesh_hip_with_sacrum(read_cartilage_dir(cdir),
+                                  read_gap_dir(cdir / SACROILIAC_DIR).layer, opt,
+                                  progress=progress)
+    else:
+        hm = mesh_hip(read_cartilage_dir(cdir), opt, progress=progress)
     written = write_parts(out, hm.parts, hm.reports, extra={"mesh": hm.summary})
     written.append(write_report_json(out / "quality.json", hm.reports,
                                      extra={"info": hm.summary}))
@@ -228,6 +376,11 @@ def feb_stage(mesh_dir: str | os.PathLike[str], feb: str | os.PathLike[str],
               progress: Progress | None = None) -> StageOutput[FebWriteResult]:
     """Write the FEBio model of a meshed hip, and the scenario used beside it.
 
+    A hip meshed with the sacrum gets the sacroiliac layer tied to the pelvis and the sacrum,
+    and the sacrum is driven instead of the pelvis (see :func:`~cargen_fe.febio.writer.
+    write_feb`); a gap joint meshed on its own is written by
+    :func:`~cargen_fe.febio.gap_writer.write_gap_feb` (primary held, secondary moved).
+
     Parameters
     ----------
     mesh_dir : path-like
@@ -259,7 +412,10 @@ def feb_stage(mesh_dir: str | os.PathLike[str], feb: str | os.PathLike[str],
     errors = [f for f in findings if f.severity == "error"]
     if errors and not force:
         raise PresolveError(findings)
-    res = write_feb(parts, scenario, feb)
+    if any(p.name == PRIMARY_BONE for p in parts):  # a gap joint meshed on its own
+        res = write_gap_feb(parts, scenario, feb)
+    else:
+        res = write_feb(parts, scenario, feb)
     sc = write_scenario(scenario, scenario_file_of(res.path))
     warnings = [f.message for f in findings if f.severity == "warning"] + [
         w.message for w in res.warnings]

@@ -105,6 +105,28 @@ def write_cartilage_dir(outdir: str | os.PathLike[str], hip: HipCartilage,
         raise
 
 
+def read_arrays(path: Path, npz_name: str, kind: str) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays of ``path/npz_name`` and ``path/measures.json`` of a ``kind`` folder
+    (written by ``cargen-fe kind``).
+
+    Raises
+    ------
+    InputError
+        Either file is missing or unreadable.
+    """
+    npz = path / npz_name
+    if not npz.exists() or not (path / "measures.json").exists():
+        raise InputError(f"{path}: not a complete {kind} folder ({npz_name} or "
+                         f"measures.json missing); run 'cargen-fe {kind}' again")
+    try:
+        with np.load(npz) as z:
+            a = {k: z[k] for k in z.files}
+        measures = json.loads((path / "measures.json").read_text(encoding="utf-8"))
+    except Exception as exc:
+        raise InputError(f"{npz}: unreadable ({exc})") from None
+    return a, measures
+
+
 def read_cartilage_dir(path: str | os.PathLike[str]) -> CartilageDir:
     """Read a cartilage folder written by :func:`write_cartilage_dir`.
 
@@ -116,16 +138,7 @@ def read_cartilage_dir(path: str | os.PathLike[str]) -> CartilageDir:
     path = Path(path)
     if not path.is_dir():
         raise InputError(f"{path}: cartilage folder not found (run 'cargen-fe cartilage' first)")
-    npz = path / "cartilage.npz"
-    if not npz.exists() or not (path / "measures.json").exists():
-        raise InputError(f"{path}: not a complete cartilage folder (cartilage.npz or "
-                         "measures.json missing); run 'cargen-fe cartilage' again")
-    try:
-        with np.load(npz) as z:
-            a = {k: z[k] for k in z.files}
-        measures = json.loads((path / "measures.json").read_text(encoding="utf-8"))
-    except Exception as exc:
-        raise InputError(f"{npz}: unreadable ({exc})") from None
+    a, measures = read_arrays(path, "cartilage.npz", "cartilage")
     femur = Surface(a["femur_points"], a["femur_faces"], "femur")
     pelvis = Surface(a["pelvis_points"], a["pelvis_faces"], "pelvis")
     carts = {}

@@ -22,7 +22,7 @@ from .._version import __version__
 from ..errors import CargenError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS = ["demo", "run", "cartilage", "mesh", "check", "feb", "solve", "report"]
+SUBCOMMANDS = ["demo", "run", "cartilage", "gap", "mesh", "check", "feb", "solve", "report"]
 
 #: Exit codes.
 EXIT_OK = 0

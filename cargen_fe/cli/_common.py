@@ -8,14 +8,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..cartilage.gap_params import GAP_SECTIONS, GapParams, load_gap_params
 from ..cartilage.params import SECTIONS as PARAM_SECTIONS
 from ..cartilage.params import HipParams, load_params
-from ..config import override, parse_assignment, sections
+from ..config import load_toml_overrides, override, parse_assignment, sections
 from ..errors import InputError
 from ..febio.scenario import Scenario, load_scenario
 
-__all__ = ["add_output_flags", "add_param_flags", "add_scenario_flags", "params_from_args",
-           "scenario_from_args", "emit", "say"]
+__all__ = ["add_output_flags", "add_param_flags", "add_units_flag", "add_scenario_flags",
+           "params_from_args", "scenario_from_args", "gap_params_from_args", "emit", "say"]
 
 #: Scenario tables a ``--set`` may name (``load.displacement=0.5``).
 SCENARIO_SECTIONS = tuple(sections(Scenario()))
@@ -38,6 +39,11 @@ def add_param_flags(p: argparse.ArgumentParser, *, scenario: bool = False) -> No
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    help="override one parameter, e.g. --set femoral.delta=4.5" + also
                         + " (repeatable; applied after the files)")
+    add_units_flag(p)
+
+
+def add_units_flag(p: argparse.ArgumentParser) -> None:
+    """``--units`` of the bone files."""
     p.add_argument("--units", choices=["auto", "mm", "cm", "m"], default="auto",
                    help="units of the bone files (default: auto = mm, or metres with a "
                         "warning when a bone is smaller than 1 unit across)")
@@ -45,7 +51,7 @@ def add_param_flags(p: argparse.ArgumentParser, *, scenario: bool = False) -> No
 
 def _sets(args: argparse.Namespace, allowed: tuple[str, ...]) -> dict[str, dict[str, str]]:
     """The ``--set`` values grouped by owner: ``{"params": {...}, "scenario": {...}}``."""
-    out: dict[str, dict[str, str]] = {"params": {}, "scenario": {}}
+    out: dict[str, dict[str, str]] = {"params": {}, "scenario": {}, "gap": {}}
     for item in getattr(args, "set", None) or []:
         key, value = parse_assignment(item)
         section = key.split(".", 1)[0]
@@ -53,9 +59,12 @@ def _sets(args: argparse.Namespace, allowed: tuple[str, ...]) -> dict[str, dict[
             out["params"][key] = value
         elif section in SCENARIO_SECTIONS and "scenario" in allowed:
             out["scenario"][key] = value
+        elif section in GAP_SECTIONS and "gap" in allowed:
+            out["gap"][key] = value
         else:
             known = [*(PARAM_SECTIONS if "params" in allowed else ()),
-                     *(SCENARIO_SECTIONS if "scenario" in allowed else ())]
+                     *(SCENARIO_SECTIONS if "scenario" in allowed else ()),
+                     *(GAP_SECTIONS if "gap" in allowed else ())]
             raise InputError(f"--set {item!r}: unknown section {section!r}; use one of "
                              f"{', '.join(known)}")
     return out
@@ -64,8 +73,25 @@ def _sets(args: argparse.Namespace, allowed: tuple[str, ...]) -> dict[str, dict[
 def params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("params",)
                      ) -> HipParams:
     """The cartilage parameters: defaults, then ``--params FILE``, then ``--set``."""
-    params = load_params(getattr(args, "params", None))
+    path = getattr(args, "params", None)
+    if "gap" in allowed and path is not None:  # the file may hold gap tables too
+        values = {k: v for k, v in load_toml_overrides(path).items()
+                  if k.split(".", 1)[0] not in GAP_SECTIONS}
+        try:
+            params = override(HipParams(), values, what="parameter")
+        except InputError as exc:
+            raise InputError(f"{path}: {exc}") from None
+    else:
+        params = load_params(path)
     return override(params, _sets(args, allowed)["params"], what="parameter")
+
+
+def gap_params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("gap",)
+                         ) -> GapParams:
+    """The gap parameters: defaults, then the ``[sacroiliac]``/``[pubic]`` tables of
+    ``--params FILE``, then ``--set sacroiliac.KEY=VALUE``."""
+    params = load_gap_params(getattr(args, "params", None))
+    return override(params, _sets(args, allowed)["gap"], what="parameter")
 
 
 def add_scenario_flags(p: argparse.ArgumentParser) -> None:

@@ -19,6 +19,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    metavar="OUTDIR", help="output folder (default ./cargen-demo)")
     p.add_argument("--edge", type=float, default=2.5,
                    help="phantom triangle edge length in mm (default 2.5)")
+    p.add_argument("--joints", choices=["hip", "all"], default="hip",
+                   help="hip (default), or all: also a phantom sacrum over the pelvis (2 mm "
+                        "gap; the sacroiliac layer and the sacrum go into the model, the "
+                        "sacrum is driven) and a pubic-symphysis phantom (two curved plates "
+                        "3 mm apart: layer, mesh and model in OUTDIR/pubic/)")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    help="override one parameter or scenario value, e.g. --set "
                         "femoral.delta=4.5 or --set load.displacement=0.5 (repeatable)")
@@ -49,7 +54,7 @@ def _write_if_changed(path: Path, surface) -> Path:
 def run(args: argparse.Namespace) -> int:
     from ..errors import CargenError
     from ..febio.runner import find_febio
-    from ..phantom import hip_phantom
+    from ..phantom import hip_phantom, sacrum_phantom
     from ..pipeline import PipelineOptions, run_pipeline
     from .run import options_from_args
 
@@ -60,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
     pelvis = _write_if_changed(inp / "phantom_pelvis.ply", ph.pelvis)
     say(args, f"phantom hip written to {inp}/ ({ph.femur.n_faces} + {ph.pelvis.n_faces} "
               "triangles)")
+    sacrum = None
+    if args.joints == "all":
+        sacrum = _write_if_changed(inp / "phantom_sacrum.ply", sacrum_phantom(args.edge))
     args.params = None
     args.units = "mm"
     try:
@@ -69,8 +77,11 @@ def run(args: argparse.Namespace) -> int:
         have_febio = False
     args.solve = have_febio if not args.solve else True
     opts: PipelineOptions = options_from_args(args)
-    result = run_pipeline(femur, pelvis, out, opts, progress=lambda s: say(args, s))
+    result = run_pipeline(femur, pelvis, out, opts, progress=lambda s: say(args, s),
+                          sacrum=sacrum)
     text = summary_table(result)
+    if args.joints == "all":
+        text += "\n" + _pubic_demo(args, out / "pubic", opts)
     if not have_febio and "feb" in result.stages:
         text += (f"\nFEBio not found, so the model was not solved. The model is "
                  f"{out / '3_feb' / 'model.feb'}; get FEBio 4 (free, febio.org, or build it "
@@ -78,3 +89,24 @@ def run(args: argparse.Namespace) -> int:
                  "PATH, and rerun this command.")
     emit(args, result.to_dict(), text)
     return exit_code(result)
+
+
+def _pubic_demo(args: argparse.Namespace, out: Path, opts) -> str:
+    """The pubic-symphysis phantom: gap layer, its three-part mesh and model (not solved)."""
+    from ..phantom import gap_phantom
+    from ..stages import GapOptions, feb_stage, gap_stage, mesh_stage
+
+    gp = gap_phantom(args.edge, gap=3.0)
+    left = _write_if_changed(out / "input" / "phantom_left.ply", gp.primary)
+    right = _write_if_changed(out / "input" / "phantom_right.ply", gp.secondary)
+    g = gap_stage(left, right, out / "1_cartilage",
+                  GapOptions("pubic", opts.cartilage.gap_params, "mm"),
+                  progress=lambda s: say(args, s))
+    m = mesh_stage(out / "1_cartilage", out / "2_mesh", opts.mesh,
+                   progress=lambda s: say(args, s))
+    f = feb_stage(out / "2_mesh", out / "3_feb" / "model.feb", opts.scenario)
+    me = g.value.measures
+    return (f"pubic phantom (plates {gp.gap:g} mm apart): layer {me.area_primary:.0f} mm^2 "
+            f"(exact {gp.area_primary:.0f}), thickness {me.mean_thickness:.3f} mm; mesh "
+            + ", ".join(f"{k} {v['cells']}" for k, v in m.summary["quality"].items())
+            + f"; model {f.summary['feb']}")

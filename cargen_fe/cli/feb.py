@@ -59,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {s['scenario']} (the scenario used: {scenario.materials.model}, "
         f"{scenario.tied.type} + {scenario.sliding.type}, {scenario.load.displacement:g} mm "
         f"along {tuple(round(c, 4) for c in scenario.load.unit_direction)})",
-        f"sliding contact: primary {res.sliding_primary}, secondary {res.sliding_secondary}",
+        (f"sliding contact: primary {res.sliding_primary}, secondary {res.sliding_secondary}"
+         if res.sliding_primary else "no sliding contact (a gap joint: the layer is tied to "
+         "both bones)"),
         f"FEBio will write beside it: {res.model}.log, {res.model}.xplt, "
         + ", ".join(res.logfiles.values()),
     ]

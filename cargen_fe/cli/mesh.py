@@ -51,7 +51,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "arrays), NAME.vtu and NAME_surfaces.vtu (ParaView), parts.json, quality.json, "
         "quality.txt and histograms/*.png. Exits 1 when an element fails the gate.")
     p.add_argument("cartilage_dir", type=Path, metavar="CARTILAGE_DIR",
-                   help="folder written by 'cargen-fe cartilage'")
+                   help="folder written by 'cargen-fe cartilage' (or by 'cargen-fe gap')")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="MESH_DIR",
                    help="folder to write into (created if missing)")
     p.add_argument("--backend", choices=["tetgen", "ftetwild"], default="tetgen",

@@ -10,13 +10,14 @@ from ._common import (
     add_param_flags,
     add_scenario_flags,
     emit,
+    gap_params_from_args,
     params_from_args,
     say,
     scenario_from_args,
 )
 
 HELP = "run the whole pipeline: cartilage, meshes, quality gate, .feb (and --solve)"
-BOTH = ("params", "scenario")
+BOTH = ("params", "scenario", "gap")
 
 
 def add_pipeline_flags(p: argparse.ArgumentParser) -> None:
@@ -43,6 +44,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("femur", type=Path, help="femur surface file")
     p.add_argument("pelvis", type=Path, help="pelvis surface file")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR")
+    p.add_argument("--sacrum", type=Path, metavar="SACRUM",
+                   help="also the sacrum: the sacroiliac layer (pelvis to sacrum) and the sacrum "
+                        "are generated, meshed and tied into the model, and the sacrum is "
+                        "driven instead of the pelvis (README: 'The model with the sacrum'); "
+                        "its parameters are the [sacroiliac] table / sacroiliac.KEY")
     add_param_flags(p, scenario=True)
     add_pipeline_flags(p)
     add_output_flags(p)
@@ -55,7 +61,8 @@ def options_from_args(args: argparse.Namespace):
     from ..stages import CartilageOptions, SolveOptions
 
     return PipelineOptions(
-        cartilage=CartilageOptions(params_from_args(args, BOTH), args.units),
+        cartilage=CartilageOptions(params_from_args(args, BOTH), args.units,
+                                   gap_params=gap_params_from_args(args, BOTH)),
         mesh=HipMeshOptions(backend=args.backend, layers=args.layers,
                             cell_type=args.cartilage_cell),
         scenario=scenario_from_args(args, BOTH), solve=args.solve,
@@ -73,6 +80,10 @@ def summary_table(result) -> str:
             c = m[k]
             lines.append(f"{k:<12}{c['coverage_area']:>10.0f}{c['mean_thickness']:>9.2f}"
                          f"{c['max_thickness']:>8.2f}")
+        if "sacroiliac" in m:
+            si = m["sacroiliac"]
+            lines.append(f"{'sacroiliac':<12}{si['area_primary']:>10.0f}"
+                         f"{si['mean_thickness']:>9.2f}{si['max_thickness']:>8.2f}")
         lines.append(f"contact area {m['contact_area']:.0f} mm^2, min bone gap "
                      f"{m['min_bone_distance']:.2f} mm")
     if "mesh" in st:
@@ -108,6 +119,6 @@ def run(args: argparse.Namespace) -> int:
     from ..pipeline import run_pipeline
 
     result = run_pipeline(args.femur, args.pelvis, args.output, options_from_args(args),
-                          progress=lambda s: say(args, s))
+                          progress=lambda s: say(args, s), sacrum=args.sacrum)
     emit(args, result.to_dict(), summary_table(result))
     return exit_code(result)

@@ -33,14 +33,26 @@ import numpy as np
 from .._atomic import atomic_path
 from .._version import __version__
 from ..errors import InputError, ValidationError
-from ..part import FEMUR_BONE, FEMUR_CART, HIP_PARTS, HIP_ROLES, PELVIS_BONE, PELVIS_CART, Part
+from ..part import (
+    FEMUR_BONE,
+    FEMUR_CART,
+    HIP_PARTS,
+    HIP_ROLES,
+    PELVIS_BONE,
+    PELVIS_CART,
+    SACRUM_BONE,
+    SI_CART,
+    SI_PARTS,
+    Part,
+)
 from ..topology import SUPPORTED_CELL_TYPES
 from .scenario import Scenario
 from .validate import Problem, errors_of, format_problems, validate_feb
 
 __all__ = ["write_feb", "FebWriteResult", "HIP_PARTS", "REQUIRED_SURFACES",
            "REQUIRED_NODE_SETS", "logfile_names", "sliding_pair", "check_hip_parts",
-           "render_template", "blocks_parts"]
+           "render_template", "blocks_parts", "write_model", "check_parts_have", "tie_contact",
+           "SI_SURFACES", "SI_NODE_SETS", "SI_TIES"]
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +61,16 @@ REQUIRED_SURFACES = {FEMUR_BONE: ("footprint",), FEMUR_CART: ("base", "top"),
                      PELVIS_CART: ("base", "top"), PELVIS_BONE: ("footprint",)}
 #: Node sets the boundary conditions use.
 REQUIRED_NODE_SETS = {FEMUR_BONE: ("fixed",), PELVIS_BONE: ("load",)}
+#: With the sacrum (``run --sacrum``): the sacroiliac layer and the sacrum, what they need,
+#: and the pelvis's extra surface; the sacrum is driven instead of the pelvis.
+SI_SURFACES = {SI_CART: ("bottom", "top"), SACRUM_BONE: ("footprint",),
+               PELVIS_BONE: ("si_footprint",)}
+SI_NODE_SETS = {SACRUM_BONE: ("load",)}
+SI_ROLES = {SI_CART: "cartilage", SACRUM_BONE: "bone"}
+
+#: The sacroiliac layer's ties (surface pair, its surface): bottom to the pelvis, top to the
+#: sacrum.
+SI_TIES = (("si_pelvis_tie", "bottom"), ("si_sacrum_tie", "top"))
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 _FLOAT = "%.17g"
@@ -115,12 +137,13 @@ def _fmt(v: object) -> str:
 
 # ---------------------------------------------------------------------------- checks
 def check_hip_parts(parts: Sequence[Part]) -> dict[str, Part]:
-    """Check that ``parts`` are the four hip parts with their surfaces and node sets.
+    """Check that ``parts`` are the four hip parts (and, with the sacrum, the two of
+    :data:`~cargen_fe.part.SI_PARTS`) with their surfaces and node sets.
 
     Returns
     -------
     dict of str to Part
-        By name, in :data:`HIP_PARTS` order.
+        By name, in :data:`HIP_PARTS` (+ ``SI_PARTS``) order.
 
     Raises
     ------
@@ -134,17 +157,36 @@ def check_hip_parts(parts: Sequence[Part]) -> dict[str, Part]:
         if p.name in by_name:
             raise InputError(f"write_feb: two parts are named {p.name!r}")
         by_name[p.name] = p
-    missing = [n for n in HIP_PARTS if n not in by_name]
-    extra = [n for n in by_name if n not in HIP_PARTS]
+    names = HIP_PARTS + SI_PARTS if any(n in by_name for n in SI_PARTS) else HIP_PARTS
+    missing = [n for n in names if n not in by_name]
+    extra = [n for n in by_name if n not in names]
     if missing or extra:
-        raise InputError(f"write_feb: need the parts {', '.join(HIP_PARTS)}; "
+        raise InputError(f"write_feb: need the parts {', '.join(names)}; "
                          + (f"missing {', '.join(missing)}" if missing else "")
                          + ("; " if missing and extra else "")
                          + (f"unexpected {', '.join(extra)}" if extra else ""))
-    for name in HIP_PARTS:
+    with_si = names != HIP_PARTS
+    need = {n: ((*REQUIRED_SURFACES.get(n, ()), *(SI_SURFACES.get(n, ()) if with_si else ())),
+                (*REQUIRED_NODE_SETS.get(n, ()), *(SI_NODE_SETS.get(n, ()) if with_si else ())))
+            for n in names}
+    return check_parts_have(by_name, need, {**HIP_ROLES, **SI_ROLES})
+
+
+def check_parts_have(by_name: dict[str, Part],
+                     need: dict[str, tuple[tuple[str, ...], tuple[str, ...]]],
+                     roles: dict[str, str]) -> dict[str, Part]:
+    """Check each named part: its role, cells, finite points, the surfaces and node sets it
+    needs (``need[name] = (surfaces, node_sets)``) and names usable in the .feb.
+
+    Returns
+    -------
+    dict of str to Part
+        The parts of ``need``, in its order.
+    """
+    for name, (surfaces, node_sets) in need.items():
         p = by_name[name]
-        if p.role != HIP_ROLES[name]:
-            raise InputError(f"part {name}: role is {p.role!r}, expected {HIP_ROLES[name]!r}")
+        if p.role != roles[name]:
+            raise InputError(f"part {name}: role is {p.role!r}, expected {roles[name]!r}")
         if p.cell_type not in SUPPORTED_CELL_TYPES:
             raise InputError(f"part {name}: cell type {p.cell_type!r} not supported")
         if p.n_points == 0 or p.n_cells == 0:
@@ -153,23 +195,19 @@ def check_hip_parts(parts: Sequence[Part]) -> dict[str, Part]:
         if not np.isfinite(p.points).all():
             bad = int(np.flatnonzero(~np.isfinite(p.points).all(axis=1))[0])
             raise InputError(f"part {name}: point {bad} has a non-finite coordinate")
-        for s in REQUIRED_SURFACES[name]:
-            if s not in p.surfaces:
-                raise InputError(f"part {name}: no surface {s!r} (has "
-                                 f"{', '.join(p.surfaces) or 'none'})")
-            if not len(p.surfaces[s]):
-                raise InputError(f"part {name}: surface {s!r} is empty")
-        for s in REQUIRED_NODE_SETS.get(name, ()):
-            if s not in p.node_sets:
-                raise InputError(f"part {name}: no node set {s!r} (has "
-                                 f"{', '.join(p.node_sets) or 'none'})")
-            if not len(p.node_sets[s]):
-                raise InputError(f"part {name}: node set {s!r} is empty")
+        for what, wanted, have in (("surface", surfaces, p.surfaces),
+                                   ("node set", node_sets, p.node_sets)):
+            for s in wanted:
+                if s not in have:
+                    raise InputError(f"part {name}: no {what} {s!r} (has "
+                                     f"{', '.join(have) or 'none'})")
+                if not len(have[s]):
+                    raise InputError(f"part {name}: {what} {s!r} is empty")
         for key in (*p.surfaces, *p.node_sets):
             if not _NAME.match(f"{name}_{key}"):
                 raise InputError(f"part {name}: name {key!r} cannot be used in the .feb (use "
                                  "letters, digits, _ . -)")
-    return {n: by_name[n] for n in HIP_PARTS}
+    return {n: by_name[n] for n in need}
 
 
 def _area(part: Part, surface: str) -> float:
@@ -295,38 +333,45 @@ def _materials(s: Scenario) -> tuple[str, dict[str, str]]:
     return "".join(out).rstrip("\n"), names
 
 
-def _tied_penalty(part: Part, scenario: Scenario) -> float:
+def _tied_penalty(part: Part, scenario: Scenario, surface: str = "base") -> float:
     """Absolute penalty for tied-facet-on-facet: factor x median FEBio auto penalty."""
     from .presolve import facet_auto_penalty
 
     m = scenario.materials
-    eps = facet_auto_penalty(part, part.surfaces["base"], m.cartilage_E, m.cartilage_v)
+    eps = facet_auto_penalty(part, part.surfaces[surface], m.cartilage_E, m.cartilage_v)
     eps = eps[np.isfinite(eps)]
     if not len(eps):
-        raise InputError(f"part {part.name}: no base facet is a face of its cells; cannot "
+        raise InputError(f"part {part.name}: no {surface} facet is a face of its cells; cannot "
                          "compute the tied-facet-on-facet penalty")
     return float(scenario.tied.penalty * np.median(eps))
 
 
+def tie_contact(pair: str, cart: Part, surface: str, s: Scenario) -> str:
+    """One tied contact ``pair`` (its surface pair has the same name) of the scenario's tied
+    type; ``cart``'s ``surface`` gives the facet-on-facet penalty."""
+    t = s.tied
+    if t.type == "tied-elastic":
+        return render_template(
+            "contact_tied_elastic.xml", name=pair, surface_pair=pair, laugon=t.laugon,
+            tolerance=t.tolerance, penalty=t.penalty, auto_penalty=t.auto_penalty,
+            search_tolerance=t.search_tolerance,
+            contact_symmetric=s.solver.symmetric_stiffness == "symmetric",
+            search_radius=t.search_radius, minaug=t.minaug, maxaug=t.maxaug)
+    pen = _tied_penalty(cart, s, surface) if t.auto_penalty else float(t.penalty)
+    return render_template(
+        "contact_tied_facet_on_facet.xml", name=pair, surface_pair=pair, laugon=t.laugon,
+        tolerance=t.tolerance, penalty=float(f"{pen:.6g}"), minaug=t.minaug, maxaug=t.maxaug,
+        search_tolerance=t.search_tolerance)
+
+
 def _contacts(parts: dict[str, Part], s: Scenario) -> str:
-    t, sl = s.tied, s.sliding
+    sl = s.sliding
     contact_symmetric = s.solver.symmetric_stiffness == "symmetric"
-    out = []
-    for side in ("femur", "pelvis"):
-        pair = f"{side}_tie"
-        if t.type == "tied-elastic":
-            out.append(render_template(
-                "contact_tied_elastic.xml", name=pair, surface_pair=pair, laugon=t.laugon,
-                tolerance=t.tolerance, penalty=t.penalty, auto_penalty=t.auto_penalty,
-                search_tolerance=t.search_tolerance, contact_symmetric=contact_symmetric,
-                search_radius=t.search_radius, minaug=t.minaug, maxaug=t.maxaug))
-        else:
-            pen = (_tied_penalty(parts[f"{side}_cart"], s) if t.auto_penalty
-                   else float(t.penalty))
-            out.append(render_template(
-                "contact_tied_facet_on_facet.xml", name=pair, surface_pair=pair,
-                laugon=t.laugon, tolerance=t.tolerance, penalty=float(f"{pen:.6g}"),
-                minaug=t.minaug, maxaug=t.maxaug, search_tolerance=t.search_tolerance))
+    out: list[str] = []
+    ties = [("femur_tie", parts[FEMUR_CART], "base"), ("pelvis_tie", parts[PELVIS_CART], "base")]
+    if SI_CART in parts:
+        ties += [(pair, parts[SI_CART], surf) for pair, surf in SI_TIES]
+    out += [tie_contact(pair, cart, base, s) for pair, cart, base in ties]
     tmpl = ("contact_sliding_elastic.xml" if sl.type == "sliding-elastic"
             else "contact_sliding_facet_on_facet.xml")
     out.append(render_template(
@@ -338,14 +383,16 @@ def _contacts(parts: dict[str, Part], s: Scenario) -> str:
     return "".join(out).rstrip("\n")
 
 
-def _boundary(s: Scenario) -> str:
+def _boundary(s: Scenario, driven: str = PELVIS_BONE) -> str:
+    """Femur fixed; the ``driven`` bone's load nodes moved (the pelvis, or the sacrum)."""
     out = []
     for dof in "xyz":
         out.append(render_template("bc_prescribed.xml", name=f"femur_fixed_{dof}",
                                    node_set=f"{FEMUR_BONE}_fixed", dof=dof, lc=1, value=0))
+    label = driven.removesuffix("_bone")
     for dof, u in zip("xyz", s.load.vector, strict=True):
-        out.append(render_template("bc_prescribed.xml", name=f"pelvis_load_{dof}",
-                                   node_set=f"{PELVIS_BONE}_load", dof=dof, lc=1,
+        out.append(render_template("bc_prescribed.xml", name=f"{label}_load_{dof}",
+                                   node_set=f"{driven}_load", dof=dof, lc=1,
                                    value=float(u)))
     return "".join(out).rstrip("\n")
 
@@ -428,24 +475,55 @@ def write_feb(parts: Sequence[Part], scenario: Scenario | None,
     pairs = [("femur_tie", f"{FEMUR_CART}_base", f"{FEMUR_BONE}_footprint"),
              ("pelvis_tie", f"{PELVIS_CART}_base", f"{PELVIS_BONE}_footprint"),
              ("joint", f"{primary}_top", f"{secondary}_top")]
+    driven = PELVIS_BONE
+    if SI_CART in hip:
+        pairs += [("si_pelvis_tie", f"{SI_CART}_bottom", f"{PELVIS_BONE}_si_footprint"),
+                  ("si_sacrum_tie", f"{SI_CART}_top", f"{SACRUM_BONE}_footprint")]
+        driven = SACRUM_BONE
+    comment = (f"written by cargen-fe {__version__}; scenario {scenario.name}; units mm, N, "
+               f"MPa; sliding primary {primary}_top")
+    warnings = write_model(path, hip, pairs, scenario, comment=comment,
+                           boundary=_boundary(scenario, driven),
+                           contacts=_contacts(hip, scenario), output=_output(model, scenario),
+                           validate=validate)
+    n_nodes = sum(p.n_points for p in hip.values())
+    n_elem = sum(p.n_cells for p in hip.values())
+    dt = time.perf_counter() - t0
+    log.debug("wrote %s: %d nodes, %d elements in %.2f s", path, n_nodes, n_elem, dt)
+    return FebWriteResult(path=path, model=model, logfiles=logfile_names(model),
+                          n_nodes=n_nodes, n_elements=n_elem, sliding_primary=f"{primary}_top",
+                          sliding_secondary=f"{secondary}_top", warnings=warnings, seconds=dt)
+
+
+def write_model(path: Path, parts: dict[str, Part], pairs: list[tuple[str, str, str]],
+                scenario: Scenario, *, comment: str, boundary: str, contacts: str, output: str,
+                validate: bool = True) -> list[Problem]:
+    """Write and validate a model from its parts and rendered sections, atomically.
+
+    The Control, Material, MeshDomains and LoadData sections come from ``scenario``; the
+    Mesh section is written in bulk from ``parts`` (in their order) with the surface
+    ``pairs`` (name, primary, secondary); ``boundary``, ``contacts`` and ``output`` are the
+    rendered sections. Returns the validator's warnings.
+
+    Raises
+    ------
+    ValidationError
+        The written file breaks a schema or semantic rule (then no file is left at ``path``).
+    """
     materials, _ = _materials(scenario)
     domains = "".join(render_template("domain.xml", domain=n, material=p.role)
-                      for n, p in hip.items()).rstrip("\n")
-    comment = (f"written by cargen-fe {__version__}; scenario {scenario.name}; units mm, N, "
-               f"MPa; sliding primary {primary}_top").replace("--", "- -")
+                      for n, p in parts.items()).rstrip("\n")
     mark = "\x00MESH\x00"
     skeleton = render_template(
-        "model.xml", comment=comment, control=_control(scenario), materials=materials,
-        mesh=mark, domains=domains, boundary=_boundary(scenario),
-        contacts=_contacts(hip, scenario), load_data=render_template(
-            "load_data.xml", name="ramp").rstrip("\n"),
-        output=_output(model, scenario))
+        "model.xml", comment=comment.replace("--", "- -"), control=_control(scenario),
+        materials=materials, mesh=mark, domains=domains, boundary=boundary, contacts=contacts,
+        load_data=render_template("load_data.xml", name="ramp").rstrip("\n"), output=output)
     head, tail = skeleton.split(mark + "\n")
     warnings: list[Problem] = []
     with atomic_path(path) as tmp:
         with open(tmp, "w", encoding="latin-1", newline="\n") as fh:
             fh.write(head)
-            for chunk in _mesh_chunks(hip, pairs):
+            for chunk in _mesh_chunks(parts, pairs):
                 fh.write(chunk)
             fh.write(tail)
         if validate:
@@ -459,13 +537,7 @@ def write_feb(parts: Sequence[Part], scenario: Scenario | None,
             for w in warnings:
                 log.warning("%s: %s", path.name, w)
         os.chmod(tmp, _default_mode())  # mkstemp makes 0600; a model is an ordinary file
-    n_nodes = sum(p.n_points for p in hip.values())
-    n_elem = sum(p.n_cells for p in hip.values())
-    dt = time.perf_counter() - t0
-    log.debug("wrote %s: %d nodes, %d elements in %.2f s", path, n_nodes, n_elem, dt)
-    return FebWriteResult(path=path, model=model, logfiles=logfile_names(model),
-                          n_nodes=n_nodes, n_elements=n_elem, sliding_primary=f"{primary}_top",
-                          sliding_secondary=f"{secondary}_top", warnings=warnings, seconds=dt)
+    return warnings
 
 
 # ---------------------------------------------------------------------------- synthetic model

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -26,7 +26,7 @@ import numpy as np
 from ..cartilage.model import Cartilage
 from ..part import HIP_PART_OF, HIP_PARTS, Part
 from ..surface import Surface
-from .bone import mesh_bone_detailed
+from .bone import footprint_centroid, mesh_bone_detailed, pelvis_load_nodes
 from .ftetwild_backend import FtetwildOptions
 from .layered import layered_cartilage
 from .quality import QualityReport, QualityThresholds, quality_report
@@ -109,7 +109,8 @@ def _load_direction(femur: Surface, pelvis: Surface) -> np.ndarray:
 
 
 def mesh_hip(hip: HipGeometry, options: HipMeshOptions | None = None, *,
-             progress: Callable[[str], None] | None = None) -> HipMesh:
+             progress: Callable[[str], None] | None = None,
+             pelvis_footprints: Mapping[str, np.ndarray] | None = None) -> HipMesh:
     """Mesh the two bones and two cartilages; measure every part against the gate.
 
     Parameters
@@ -120,6 +121,10 @@ def mesh_hip(hip: HipGeometry, options: HipMeshOptions | None = None, *,
     options : HipMeshOptions, optional
     progress : callable, optional
         Receives one line per part.
+    pelvis_footprints : mapping of str to (g,) int, optional
+        Other layers' footprints on the pelvis (surface name -> pelvis face ids, e.g. the
+        sacroiliac layer's ``{"si_footprint": ...}``): the pelvis is meshed keeping them too,
+        and each becomes a surface of its own; the ``load`` node set is the same as without.
 
     Returns
     -------
@@ -157,11 +162,24 @@ def mesh_hip(hip: HipGeometry, options: HipMeshOptions | None = None, *,
     for key, cart in (("femur", hip.femoral), ("pelvis", hip.acetabular)):
         bone = getattr(hip, key)
         say(f"  {HIP_PART_OF[key]}: meshing with {opt.backend} ...")
-        res = mesh_bone_detailed(bone, cart.footprint, HIP_PART_OF[key], anatomy=key,
+        fp = cart.footprint
+        anatomy: str | None = key
+        sets = None
+        if key == "pelvis" and pelvis_footprints:
+            fp = np.concatenate([cart.footprint, *pelvis_footprints.values()])
+            centre = footprint_centroid(bone, cart.footprint)
+            anatomy, sets = None, {"load": lambda pts, _c, c=centre: pelvis_load_nodes(
+                pts, c, load_dir, opt.load_depth)}
+        res = mesh_bone_detailed(bone, fp, HIP_PART_OF[key], anatomy=anatomy,
                                  backend=opt.backend, tetgen=opt.tetgen, ftetwild=opt.ftetwild,
                                  timeout=opt.timeout, thresholds=opt.thresholds,
                                  fixed_depth=opt.fixed_depth, load_depth=opt.load_depth,
-                                 load_direction=load_dir)
+                                 load_direction=load_dir, node_sets=sets)
+        if sets is not None and pelvis_footprints:
+            from .gap import split_footprint
+
+            res = replace(res, part=split_footprint(res.part, bone, {
+                "footprint": cart.footprint, **pelvis_footprints}))
         parts[res.part.name] = res.part
         info["parts"][res.part.name] = res.summary()
         say(f"  {res.part.name}: {res.part.n_cells} tets in {res.seconds['total']:.1f} s, "

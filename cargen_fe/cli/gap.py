@@ -1,0 +1,72 @@
+"""``cargen-fe gap PRIMARY SECONDARY -o OUTDIR --joint sacroiliac|pubic``: the layer that
+fills a gap joint (sacroiliac joint, pubic symphysis)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ._common import add_output_flags, add_units_flag, emit, gap_params_from_args, say
+
+HELP = "generate the layer filling a gap joint (sacroiliac joint or pubic symphysis)"
+DESCRIPTION = (
+    HELP + ": its bottom on the primary bone's own triangles, its top on the secondary bone, "
+    "a rim wall between them; checked (closed, manifold, no self-intersection, no crossing of "
+    "either bone) before anything is written. Writes the cleaned bones, the closed layer, its "
+    "bottom and top (PLY), the exact arrays (gap.npz), the parameters used (params.toml) and "
+    "the measures and checks (measures.json). Mesh it with 'cargen-fe mesh OUTDIR -o "
+    "MESH_DIR'.")
+#: The positional bones and what they are for each joint.
+BONES = {"primary": "primary bone: the hemipelvis (sacroiliac) or the left hemipelvis (pubic)",
+         "secondary": "secondary bone: the sacrum (sacroiliac) or the right hemipelvis (pubic)"}
+
+
+#: The options: flags and argparse keywords.
+OPTIONS: list[tuple[tuple[str, ...], dict]] = [
+    (("-o", "--output"), {"type": Path, "required": True, "metavar": "OUTDIR",
+                          "help": "folder to write into (created if missing)"}),
+    (("--joint",), {"choices": ["sacroiliac", "pubic"], "required": True,
+                    "help": "which joint (its parameter defaults and names)"}),
+    (("--picture",), {"action": "store_true", "help": "also render cartilage.png (the layer "
+                                                      "on the primary, by thickness)"}),
+    (("--params",), {"metavar": "FILE", "type": Path,
+                     "help": "TOML file with a [sacroiliac] and/or [pubic] table; missing "
+                             "values keep the defaults (see README, 'Gap joints')"}),
+    (("--set",), {"metavar": "KEY=VALUE", "action": "append", "default": [],
+                  "help": "override one parameter of the joint, e.g. --set delta=5 or --set "
+                          "sacroiliac.delta=5 (repeatable; applied after --params)"}),
+]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser("gap", help=HELP, description=DESCRIPTION)
+    for name, text in BONES.items():
+        p.add_argument(name, type=Path, help=text)
+    for flags, kwargs in OPTIONS:
+        p.add_argument(*flags, **kwargs)
+    add_units_flag(p)
+    add_output_flags(p)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate, check, write; print the measures and the checks."""
+    from ..stages import GapOptions, gap_stage
+
+    # a bare KEY=VALUE is a key of the chosen joint
+    args.set = [s if "." in s.split("=", 1)[0] else f"{args.joint}.{s}" for s in args.set]
+    opt = GapOptions(args.joint, gap_params_from_args(args), args.units, args.picture)
+    out = gap_stage(args.primary, args.secondary, args.output, opt,
+                    progress=lambda s: say(args, s))
+    summary = {"output": str(args.output), "files": [str(p) for p in out.written],
+               **out.summary}
+    ch = out.value.checks
+    text = (out.value.measures.table() + "\n"
+            f"checks: closed, manifold, {ch.self_intersections} self-intersections, "
+            f"{ch.primary_crossings} + {ch.secondary_crossings} bone crossings, top on the "
+            f"secondary within {ch.top_distance_max:.1e} mm; top faces dip into the secondary "
+            f"by at most {ch.top_sag_max:.3f} mm (mean {ch.top_sag_mean:.4f}: chord sag of its "
+            f"faceted surface); wall angles >= {ch.wall_min_angle:.1f} deg\n"
+            f"wrote {len(out.written)} files to {args.output}/")
+    emit(args, summary, text)
+    return 0

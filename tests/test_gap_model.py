@@ -1,0 +1,251 @@
+"""Gap layers in the FE model: the hip with the sacrum (six parts, the layer tied to pelvis and
+sacrum, the sacrum driven), a gap joint on its own (three parts), the pipeline and demo with
+the sacrum, and the FEBio solves (needs_febio)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+
+import numpy as np
+import pytest
+from helpers import phantom
+
+from cargen_fe.cartilage.gap import generate_gap_cartilage
+from cargen_fe.cli import main
+from cargen_fe.febio.gap_writer import GapLoad, write_gap_feb
+from cargen_fe.febio.scenario import Scenario
+from cargen_fe.febio.writer import write_feb
+from cargen_fe.io import write_surface
+from cargen_fe.meshing.gap import mesh_gap, mesh_hip_with_sacrum
+from cargen_fe.meshing.hip import HipMeshOptions
+from cargen_fe.part import HIP_PARTS, PRIMARY_BONE, SECONDARY_BONE, SI_PARTS
+from cargen_fe.phantom import gap_phantom, sacrum_phantom
+from cargen_fe.pipeline import PipelineOptions, run_pipeline
+
+EDGE = 3.0
+
+
+@functools.lru_cache(maxsize=1)
+def _hip_sacrum_mesh():
+    from helpers import phantom_cartilage
+
+    hip = phantom_cartilage(EDGE)
+    si = generate_gap_cartilage(hip.pelvis, sacrum_phantom(EDGE), "sacroiliac")
+    return hip, si, mesh_hip_with_sacrum(hip, si, HipMeshOptions(layers=2))
+
+
+def _xml(path):
+    from lxml import etree
+
+    return etree.parse(str(path)).getroot()
+
+
+def test_hip_with_sacrum_has_six_parts_with_the_layer_on_both_bones():
+    hip, si, hm = _hip_sacrum_mesh()
+    assert [p.name for p in hm.parts] == [*HIP_PARTS, *SI_PARTS] and hm.passed
+    parts = {p.name: p for p in hm.parts}
+    pelvis, layer, sacrum = parts["pelvis_bone"], parts["si_cart"], parts["sacrum_bone"]
+    assert {"footprint", "si_footprint"} <= set(pelvis.surfaces)
+    assert len(pelvis.surfaces["footprint"]) == len(hip.acetabular.footprint)
+    assert len(pelvis.surfaces["si_footprint"]) == len(si.footprint)
+    # the layer's bottom nodes are the pelvis's si_footprint nodes (TetGen keeps them)
+    b = layer.points[np.unique(layer.surfaces["bottom"])]
+    f = pelvis.points[np.unique(pelvis.surfaces["si_footprint"])]
+    assert np.array_equal(np.unique(b, axis=0), np.unique(f, axis=0))
+    # its top nodes lie on the sacrum's tie surface
+    from cargen_fe.geometry.distance import SurfaceDistance
+    from cargen_fe.surface import Surface
+
+    tie = Surface(sacrum.points, sacrum.surfaces["footprint"])
+    top = layer.points[np.unique(layer.surfaces["top"])]
+    assert SurfaceDistance(tie)(top)[0].max() <= 1e-3
+    # the sacrum's load slab is its top (the pelvis is pushed along -z)
+    z = sacrum.points[:, 2]
+    assert z[sacrum.node_sets["load"]].min() >= z.max() - 5.0 - 1e-9
+    # the pelvis keeps the same load set as without the sacrum
+    ref = {p.name: p for p in hip_mesh_without_sacrum()}["pelvis_bone"]
+    assert len(pelvis.node_sets["load"]) == len(ref.node_sets["load"])
+
+
+@functools.lru_cache(maxsize=1)
+def hip_mesh_without_sacrum():
+    from helpers import phantom_cartilage
+
+    from cargen_fe.meshing.hip import mesh_hip
+
+    return mesh_hip(phantom_cartilage(EDGE), HipMeshOptions(layers=2)).parts
+
+
+def test_model_with_sacrum_ties_the_layer_and_drives_the_sacrum(tmp_path):
+    _, _, hm = _hip_sacrum_mesh()
+    res = write_feb(hm.parts, None, tmp_path / "model.feb")
+    root = _xml(res.path)
+    contacts = {c.get("name"): c.get("type") for c in root.iter("contact")}
+    assert contacts == {"femur_tie": "tied-elastic", "pelvis_tie": "tied-elastic",
+                        "joint": "sliding-elastic", "si_pelvis_tie": "tied-elastic",
+                        "si_sacrum_tie": "tied-elastic"}
+    pairs = {p.get("name"): (p.findtext("primary"), p.findtext("secondary"))
+             for p in root.iter("SurfacePair")}
+    assert pairs["si_pelvis_tie"] == ("si_cart_bottom", "pelvis_bone_si_footprint")
+    assert pairs["si_sacrum_tie"] == ("si_cart_top", "sacrum_bone_footprint")
+    bcs = {b.get("name"): (b.get("node_set"), b.findtext("value")) for b in root.iter("bc")}
+    assert set(bcs) == {f"femur_fixed_{d}" for d in "xyz"} | {f"sacrum_load_{d}" for d in "xyz"}
+    assert bcs["sacrum_load_z"] == ("sacrum_bone_load", "-1")
+    assert [d.get("name") for d in root.iter("SolidDomain")] == [*HIP_PARTS, *SI_PARTS]
+    # tied facet-on-facet works for the layer's bottom and top too
+    sc = Scenario()
+    from cargen_fe.config import override
+
+    sc = override(sc, {"tied.type": "tied-facet-on-facet"}, what="scenario")
+    write_feb(hm.parts, sc, tmp_path / "facet.feb")
+    from cargen_fe.febio.presolve import presolve_checks
+
+    assert [p for p in presolve_checks(hm.parts) if p.severity == "error"] == []
+
+
+def test_model_refuses_half_of_the_sacroiliac_parts(tmp_path):
+    from cargen_fe.errors import InputError
+
+    _, _, hm = _hip_sacrum_mesh()
+    with pytest.raises(InputError, match="missing sacrum_bone"):
+        write_feb(hm.parts[:5], None, tmp_path / "model.feb")
+
+
+@functools.lru_cache(maxsize=2)
+def _gap_mesh(edge: float = 2.5, gap: float = 3.0, depth: float = 5.0):
+    ph = gap_phantom(edge, gap=gap)
+    gc = generate_gap_cartilage(ph.primary, ph.secondary, "sacroiliac")
+    opt = HipMeshOptions(layers=3, fixed_depth=depth, load_depth=depth)
+    return ph, gc, mesh_gap(gc, opt)
+
+
+def test_gap_joint_on_its_own_three_parts_and_its_model(tmp_path):
+    _, gc, hm = _gap_mesh()
+    assert [p.name for p in hm.parts] == [PRIMARY_BONE, "si_cart", SECONDARY_BONE] and hm.passed
+    res = write_gap_feb(hm.parts, None, tmp_path / "gap.feb")
+    root = _xml(res.path)
+    assert {c.get("name") for c in root.iter("contact")} == {"primary_tie", "secondary_tie"}
+    bcs = {b.get("name"): b.findtext("value") for b in root.iter("bc")}
+    assert bcs["secondary_load_z"] == "-1.0" and bcs["primary_fixed_x"] == "0"
+    assert set(res.logfiles) == {"stress si_cart", "reaction primary_bone_fixed",
+                                 "reaction secondary_bone_load"}
+
+
+def test_rotation_is_written_as_math_of_the_initial_coordinates(tmp_path):
+    load = GapLoad(translation=(0.1, 0.0, 0.0), rotation_axis=(0.0, 0.0, 2.0),
+                   rotation_angle=0.3, centre=(1.0, 2.0, 0.0))
+    exprs = load.dof_values((0.0, 0.0, -1.0))
+    rng = np.random.default_rng(0)
+    c, a = np.array([1.0, 2.0, 0.0]), 0.3
+    rot = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    for x in rng.normal(size=(5, 3)) * 10:
+        want = rot @ (x - c) + c + [0.1, 0, 0] - x
+        got = [eval(e, {}, {"X": x[0], "Y": x[1], "Z": x[2]}) for e in exprs]  # noqa: S307
+        assert np.allclose(got, want)
+    _, _, hm = _gap_mesh()
+    res = write_gap_feb(hm.parts, None, tmp_path / "turn.feb", load)
+    vals = [v for v in _xml(res.path).iter("value") if v.get("type") == "math"]
+    assert len(vals) == 3 and "X" in vals[0].text and "Y" in vals[0].text
+
+
+def test_pipeline_with_the_sacrum_then_without(tmp_path):
+    ph = phantom(EDGE)
+    femur = write_surface(tmp_path / "femur.ply", ph.femur)
+    pelvis = write_surface(tmp_path / "pelvis.ply", ph.pelvis)
+    sacrum = write_surface(tmp_path / "sacrum.ply", sacrum_phantom(EDGE))
+    out = tmp_path / "out"
+    opt = PipelineOptions(mesh=HipMeshOptions(layers=2))
+    res = run_pipeline(femur, pelvis, out, opt, sacrum=sacrum)
+    assert [s.status for s in res.stages.values()] == ["ran", "ran", "ran"]
+    si = res.stages["cartilage"].summary["sacroiliac"]
+    assert si["checks"]["self_intersections"] == 0 and si["min_thickness"] > 1.9
+    assert (out / "1_cartilage" / "sacroiliac" / "sacroiliac_cartilage.ply").is_file()
+    parts = json.loads((out / "2_mesh" / "parts.json").read_text())["parts"]
+    assert [p["name"] for p in parts] == [*HIP_PARTS, *SI_PARTS]
+    assert "sacrum_load_z" in (out / "3_feb" / "model.feb").read_text()
+    again = run_pipeline(femur, pelvis, out, opt, sacrum=sacrum)
+    assert [s.status for s in again.stages.values()] == ["skipped"] * 3
+    plain = run_pipeline(femur, pelvis, out, opt)
+    assert [s.status for s in plain.stages.values()] == ["ran", "ran", "ran"]
+    assert not (out / "1_cartilage" / "sacroiliac").exists()
+    parts = json.loads((out / "2_mesh" / "parts.json").read_text())["parts"]
+    assert [p["name"] for p in parts] == list(HIP_PARTS)
+    assert "pelvis_load_z" in (out / "3_feb" / "model.feb").read_text()
+
+
+def test_cli_run_with_sacrum_takes_sacroiliac_parameters(tmp_path, capsys):
+    ph = phantom(EDGE)
+    femur = write_surface(tmp_path / "femur.ply", ph.femur)
+    pelvis = write_surface(tmp_path / "pelvis.ply", ph.pelvis)
+    sacrum = write_surface(tmp_path / "sacrum.ply", sacrum_phantom(EDGE))
+    params = tmp_path / "p.toml"
+    params.write_text("[femoral]\ndelta = 4.2\n[sacroiliac]\ndelta = 4.0\n", encoding="utf-8")
+    rc = main(["run", str(femur), str(pelvis), "--sacrum", str(sacrum), "-o",
+               str(tmp_path / "out"), "--params", str(params), "--set",
+               "sacroiliac.trim_width=1.0", "--layers", "2", "--json"])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    si = doc["stages"]["cartilage"]["summary"]["sacroiliac"]
+    assert si["delta"] == 4.0 and si["delta_source"] == "given"
+    text = (tmp_path / "out" / "1_cartilage" / "sacroiliac" / "params.toml").read_text()
+    assert "trim_width = 1.0" in text
+
+
+def test_demo_all_joints_without_febio(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("FEBIO_PATH", str(tmp_path / "no-febio-here"))
+    monkeypatch.setenv("PATH", "/usr/bin:/bin")
+    rc = main(["demo", str(tmp_path / "demo"), "--edge", "3.5", "--joints", "all"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "sacroiliac" in out and "si_cart" in out and "sacrum_bone" in out
+    assert "pubic phantom" in out
+    assert (tmp_path / "demo" / "pubic" / "3_feb" / "model.feb").is_file()
+    assert "sacrum_load_z" in (tmp_path / "demo" / "3_feb" / "model.feb").read_text()
+
+
+# ----------------------------------------------------------------------------- FEBio
+def _run(feb, tmp_path):
+    from cargen_fe.febio.runner import run_febio
+
+    res = run_febio(feb, workdir=tmp_path / "run", timeout=3000)
+    assert res.outcome.status == "normal", res.outcome.message
+    return res
+
+
+@pytest.mark.needs_febio
+def test_febio_turns_the_phantom_layer_with_the_analytic_torque(tmp_path):
+    """Torsion of the layer tied to both plates: the exact elastic torque (both plates held
+    rigidly: every node in the fixed / load sets), linear response at a small angle."""
+    from cargen_fe.febio.logfile import read_logfile
+
+    ph, gc, hm = _gap_mesh(2.5, 3.0, depth=1e6)
+    sec = {p.name: p for p in hm.parts}[SECONDARY_BONE]
+    assert len(sec.node_sets["load"]) == sec.n_points
+    angle = 0.005
+    sc = Scenario()
+    res = write_gap_feb(hm.parts, sc, tmp_path / "torsion.feb",
+                        GapLoad(translation=(0.0, 0.0, 0.0), rotation_angle=angle))
+    run = _run(res.path, tmp_path)
+    log = read_logfile(run.workdir / res.logfiles[f"reaction {SECONDARY_BONE}_load"])
+    last = log.blocks[-1]
+    offset = sum(p.n_points for p in hm.parts[:2])  # the secondary's nodes come last
+    x0 = sec.points[np.asarray(last.ids) - 1 - offset]
+    data = np.asarray(last.values)
+    rx, ry = data[:, 3], data[:, 4]
+    x = x0 + data[:, 0:3]
+    torque = float(np.sum(x[:, 0] * ry - x[:, 1] * rx))
+    mu = sc.materials.cartilage_E / (2.0 * (1.0 + sc.materials.cartilage_v))
+    want = ph.torsion_torque(mu, angle)
+    assert abs(torque) == pytest.approx(want, rel=0.05), (torque, want)
+
+
+@pytest.mark.needs_febio
+@pytest.mark.slow
+def test_febio_solves_the_demo_with_the_sacrum(tmp_path, capsys):
+    rc = main(["demo", str(tmp_path / "demo"), "--edge", "3.0", "--joints", "all", "--json",
+               "--timeout", "3000"])
+    data = json.loads(capsys.readouterr().out)
+    assert rc == 0, data["stages"].get("solve")
+    assert data["stages"]["solve"]["summary"]["status"] == "normal"
