@@ -1,4 +1,5 @@
-"""cargen_fe: hip cartilage and FEBio models from segmented bone surfaces.
+"""cargen_fe: hip cartilage (and the pelvis's gap layers) and FEBio models from segmented
+bone surfaces.
 
 The public API, imported explicitly (``import cargen_fe`` takes about 0.5-1 s, most of it
 scipy; see the README's architecture section for the stages and the values between them).
@@ -15,6 +16,9 @@ True
 from __future__ import annotations
 
 from ._version import __version__
+from .cartilage.gap import GapCartilage, generate_gap_cartilage
+from .cartilage.gap_checks import GapChecks, GapMeasures, gap_checks, gap_measures
+from .cartilage.gap_params import GapParams, PubicParams, SacroiliacParams
 from .cartilage.generate import HipCartilage, generate_hip_cartilage
 from .cartilage.measures import CartilageMeasures
 from .cartilage.model import Cartilage
@@ -40,6 +44,7 @@ from .errors import (
     SolverError,
     ValidationError,
 )
+from .febio.gap_writer import GapLoad, write_gap_feb
 from .febio.reader import read_feb_parts
 from .febio.runner import RunResult, run_febio
 from .febio.scenario import Scenario, load_scenario
@@ -47,19 +52,23 @@ from .febio.validate import validate_feb
 from .febio.writer import FebWriteResult, write_feb
 from .febio.xplt import PlotFile, read_xplt
 from .io import read_surface, write_surface
+from .meshing.gap import gap_layer_part, mesh_gap, mesh_hip_with_sacrum
 from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
 from .meshing.quality import QualityReport, QualityThresholds, quality_report
 from .part import HIP_PARTS, Part
-from .phantom import HipPhantom, hip_phantom
+from .phantom import GapPhantom, HipPhantom, gap_phantom, hip_phantom, sacrum_phantom
 from .pipeline import PipelineOptions, PipelineResult, run_pipeline
 from .results.locate import load_results
 from .results.summary import ResultsSummary
 from .stages import (
     CartilageOptions,
+    GapLayer,
+    GapOptions,
     SolveOptions,
     StageOutput,
     cartilage_stage,
     feb_stage,
+    gap_stage,
     mesh_stage,
     report_stage,
     solve_stage,
@@ -71,17 +80,20 @@ __all__ = [
     # values between the stages
     "Surface", "Part", "HIP_PARTS", "Cartilage", "HipCartilage", "CartilageMeasures", "HipMesh",
     "Scenario", "PlotFile", "ResultsSummary", "StageOutput", "FebWriteResult", "RunResult",
-    "QualityReport", "PipelineResult",
+    "QualityReport", "PipelineResult", "GapCartilage", "GapMeasures", "GapChecks", "GapLayer",
     # settings
     "HipParams", "FemoralParams", "AcetabularParams", "InterfaceParams", "HipMeshOptions",
     "QualityThresholds", "CartilageOptions", "SolveOptions", "PipelineOptions", "override",
-    "load_params", "load_scenario",
+    "load_params", "load_scenario", "GapParams", "SacroiliacParams", "PubicParams",
+    "GapOptions", "GapLoad",
     # functions
     "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
     "generate_hip_cartilage", "mesh_hip", "quality_report", "write_feb", "validate_feb",
     "read_feb_parts", "run_febio", "read_xplt", "load_results",
     "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
-    "run_pipeline",
+    "run_pipeline", "generate_gap_cartilage", "gap_checks", "gap_measures", "gap_layer_part",
+    "mesh_gap", "mesh_hip_with_sacrum", "write_gap_feb", "gap_stage", "gap_phantom",
+    "GapPhantom", "sacrum_phantom",
     # errors
     "CargenError", "InputError", "GeometryError", "CartilageError", "MeshingError",
     "QualityError", "ValidationError", "SolverError", "FebioNotFoundError", "ResultsError",

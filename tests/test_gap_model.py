@@ -224,7 +224,9 @@ def test_febio_turns_the_phantom_layer_with_the_analytic_torque(tmp_path):
     sec = {p.name: p for p in hm.parts}[SECONDARY_BONE]
     assert len(sec.node_sets["load"]) == sec.n_points
     angle = 0.005
-    sc = Scenario()
+    from cargen_fe.config import override
+
+    sc = override(Scenario(), {"control.time_steps": 4, "control.dtmax": 0.25}, what="scenario")
     res = write_gap_feb(hm.parts, sc, tmp_path / "torsion.feb",
                         GapLoad(translation=(0.0, 0.0, 0.0), rotation_angle=angle))
     run = _run(res.path, tmp_path)
