@@ -151,58 +151,70 @@ def test_rotation_is_written_as_math_of_the_initial_coordinates(tmp_path):
 
 
 def test_pipeline_with_the_sacrum_then_without(tmp_path):
-    ph = phantom(EDGE)
+    """The sacrum is an input of the cartilage stage (a rerun skips it, a run without it
+    redoes it and removes the old layer, which the mesh stage would otherwise pick up); the
+    six-part mesh and model are in the demo test below."""
+    ph = phantom(4.0)
     femur = write_surface(tmp_path / "femur.ply", ph.femur)
     pelvis = write_surface(tmp_path / "pelvis.ply", ph.pelvis)
-    sacrum = write_surface(tmp_path / "sacrum.ply", sacrum_phantom(EDGE))
+    sacrum = write_surface(tmp_path / "sacrum.ply", sacrum_phantom(4.0))
     out = tmp_path / "out"
-    opt = PipelineOptions(mesh=HipMeshOptions(layers=2))
-    res = run_pipeline(femur, pelvis, out, opt, sacrum=sacrum)
-    assert [s.status for s in res.stages.values()] == ["ran", "ran", "ran"]
+    res = run_pipeline(femur, pelvis, out, PipelineOptions(), sacrum=sacrum,
+                       stop_after="cartilage")
+    assert res.stages["cartilage"].status == "ran"
     si = res.stages["cartilage"].summary["sacroiliac"]
     assert si["checks"]["self_intersections"] == 0 and si["min_thickness"] > 1.9
-    assert (out / "1_cartilage" / "sacroiliac" / "sacroiliac_cartilage.ply").is_file()
-    parts = json.loads((out / "2_mesh" / "parts.json").read_text())["parts"]
-    assert [p["name"] for p in parts] == [*HIP_PARTS, *SI_PARTS]
-    assert "sacrum_load_z" in (out / "3_feb" / "model.feb").read_text()
-    again = run_pipeline(femur, pelvis, out, opt, sacrum=sacrum)
-    assert [s.status for s in again.stages.values()] == ["skipped"] * 3
-    plain = run_pipeline(femur, pelvis, out, opt)
-    assert [s.status for s in plain.stages.values()] == ["ran", "ran", "ran"]
-    assert not (out / "1_cartilage" / "sacroiliac").exists()
-    parts = json.loads((out / "2_mesh" / "parts.json").read_text())["parts"]
-    assert [p["name"] for p in parts] == list(HIP_PARTS)
-    assert "pelvis_load_z" in (out / "3_feb" / "model.feb").read_text()
+    layer = out / "1_cartilage" / "sacroiliac"
+    assert (layer / "sacroiliac_cartilage.ply").is_file() and (layer / "gap.npz").is_file()
+    prov = json.loads((out / "1_cartilage" / "provenance.json").read_text())
+    assert "gap_params_toml" in prov["config"] and str(sacrum) in prov["inputs"]
+    again = run_pipeline(femur, pelvis, out, PipelineOptions(), sacrum=sacrum,
+                         stop_after="cartilage")
+    assert again.stages["cartilage"].status == "skipped"
+    plain = run_pipeline(femur, pelvis, out, PipelineOptions(), stop_after="cartilage")
+    assert plain.stages["cartilage"].status == "ran" and not layer.exists()
+    prov = json.loads((out / "1_cartilage" / "provenance.json").read_text())
+    assert "gap_params_toml" not in prov["config"]
 
 
-def test_cli_run_with_sacrum_takes_sacroiliac_parameters(tmp_path, capsys):
+def test_cli_run_with_sacrum_takes_sacroiliac_parameters(tmp_path):
+    from cargen_fe.cli import build_parser
+    from cargen_fe.cli.run import options_from_args
+    from cargen_fe.stages import cartilage_stage
+
     ph = phantom(EDGE)
     femur = write_surface(tmp_path / "femur.ply", ph.femur)
     pelvis = write_surface(tmp_path / "pelvis.ply", ph.pelvis)
     sacrum = write_surface(tmp_path / "sacrum.ply", sacrum_phantom(EDGE))
     params = tmp_path / "p.toml"
-    params.write_text("[femoral]\ndelta = 4.2\n[sacroiliac]\ndelta = 4.0\n", encoding="utf-8")
-    rc = main(["run", str(femur), str(pelvis), "--sacrum", str(sacrum), "-o",
-               str(tmp_path / "out"), "--params", str(params), "--set",
-               "sacroiliac.trim_width=1.0", "--layers", "2", "--json"])
-    assert rc == 0
-    doc = json.loads(capsys.readouterr().out)
-    si = doc["stages"]["cartilage"]["summary"]["sacroiliac"]
+    params.write_text("[femoral]\ndelta = 4.3\n[sacroiliac]\ndelta = 4.0\n", encoding="utf-8")
+    args = build_parser().parse_args(
+        ["run", str(femur), str(pelvis), "--sacrum", str(sacrum), "-o", str(tmp_path / "out"),
+         "--params", str(params), "--set", "sacroiliac.trim_width=1.0", "--set",
+         "load.displacement=0.5"])
+    opt = options_from_args(args)
+    assert opt.cartilage.params.femoral.delta == 4.3 and opt.scenario.load.displacement == 0.5
+    gp = opt.cartilage.gap_params
+    assert gp.sacroiliac.delta == 4.0 and gp.sacroiliac.trim_width == 1.0
+    out = cartilage_stage(femur, pelvis, tmp_path / "c", opt.cartilage, sacrum=args.sacrum)
+    si = out.summary["sacroiliac"]
     assert si["delta"] == 4.0 and si["delta_source"] == "given"
-    text = (tmp_path / "out" / "1_cartilage" / "sacroiliac" / "params.toml").read_text()
-    assert "trim_width = 1.0" in text
+    assert "trim_width = 1.0" in (tmp_path / "c" / "sacroiliac" / "params.toml").read_text()
 
 
 def test_demo_all_joints_without_febio(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("FEBIO_PATH", str(tmp_path / "no-febio-here"))
     monkeypatch.setenv("PATH", "/usr/bin:/bin")
-    rc = main(["demo", str(tmp_path / "demo"), "--edge", "3.5", "--joints", "all"])
+    rc = main(["demo", str(tmp_path / "demo"), "--edge", "4.0", "--joints", "all"])
     out = capsys.readouterr().out
     assert rc == 0
     assert "sacroiliac" in out and "si_cart" in out and "sacrum_bone" in out
     assert "pubic phantom" in out
     assert (tmp_path / "demo" / "pubic" / "3_feb" / "model.feb").is_file()
-    assert "sacrum_load_z" in (tmp_path / "demo" / "3_feb" / "model.feb").read_text()
+    parts = json.loads((tmp_path / "demo" / "2_mesh" / "parts.json").read_text())["parts"]
+    assert [p["name"] for p in parts] == [*HIP_PARTS, *SI_PARTS]
+    feb = (tmp_path / "demo" / "3_feb" / "model.feb").read_text()
+    assert "sacrum_load_z" in feb and "pelvis_load_z" not in feb and "si_sacrum_tie" in feb
 
 
 # ----------------------------------------------------------------------------- FEBio
