@@ -112,6 +112,9 @@ def test_overlapping_and_distant_bones_are_refused():
     away = Surface(ph.secondary.points + [0.0, 0.0, 40.0], ph.secondary.faces, "away")
     with pytest.raises(CartilageError, match="no joint"):
         generate_gap_cartilage(ph.primary, away)
+    wide = Surface(ph.secondary.points * (52.0 / 43.0), ph.secondary.faces, "wide")  # 12 mm
+    with pytest.raises(CartilageError, match=r"12\.0 mm apart at the closest 100 mm\^2"):
+        generate_gap_cartilage(ph.primary, wide)
     with pytest.raises(InputError, match="unknown gap joint"):
         generate_gap_cartilage(ph.primary, ph.secondary, "knee")
 

@@ -63,6 +63,8 @@ log = logging.getLogger(__name__)
 #: The core gap is the distance within which the closest this many mm^2 of facing primary
 #: area lie.
 CORE_AREA = 100.0
+#: A joint whose core gap is wider than this (mm) is refused: no joint space is.
+MAX_CORE_GAP = 8.0
 #: Wedge columns below this scaled Jacobian are repaired (or dropped from the footprint).
 MIN_SCALED_JACOBIAN = 0.2
 #: Rounds of that repair.
@@ -413,6 +415,12 @@ def generate_gap_cartilage(primary: Surface, secondary: Surface, joint: str = "s
     order = idx[np.argsort(d[idx], kind="stable")]
     cum = np.cumsum(primary.face_areas[order])
     core_gap = float(d[order[min(int(np.searchsorted(cum, CORE_AREA)), len(order) - 1)]])
+    if core_gap > MAX_CORE_GAP or cum[-1] < CORE_AREA:
+        raise CartilageError(
+            f"{name}: {primary.name} and {secondary.name} face each other over only "
+            f"{cum[-1]:.0f} mm^2 within {reach:.0f} mm, {core_gap:.1f} mm apart at the closest "
+            f"{CORE_AREA:.0f} mm^2 (the core gap); a joint space is 1 to 6 mm across more than "
+            f"that: are they this joint's bones, in their natural relative position?")
     delta = core_gap + p.delta_margin if p.derived_delta else float(p.delta)
     info: dict[str, Any] = {
         "core_gap": core_gap, "delta": delta,
