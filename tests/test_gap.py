@@ -209,3 +209,13 @@ def test_cli_gap_writes_the_folder_and_refuses_clearly(tmp_path, capsys):
                  "sacroiliac"]) == 2
     assert "min_thickness" in capsys.readouterr().err
     assert not (tmp_path / "bad" / "measures.json").exists()
+
+
+def test_picture_of_the_layer(tmp_path, monkeypatch):
+    from cargen_fe.cartilage.gap_picture import gap_picture
+    from cargen_fe.render import image_variance
+
+    monkeypatch.setenv("CARGEN_RENDERER", "matplotlib")
+    _, gc = _layer(2.4, 3.0)
+    png = gap_picture(gc, tmp_path / "layer.png")
+    assert png.is_file() and image_variance(png) > 0
