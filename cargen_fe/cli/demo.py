@@ -106,7 +106,9 @@ def _pubic_demo(args: argparse.Namespace, out: Path, opts) -> str:
                    progress=lambda s: say(args, s))
     f = feb_stage(out / "2_mesh", out / "3_feb" / "model.feb", opts.scenario)
     me = g.value.measures
+    trim = opts.cartilage.gap_params.pubic.trim_width
     return (f"pubic phantom (plates {gp.gap:g} mm apart): layer {me.area_primary:.0f} mm^2 "
-            f"(exact {gp.area_primary:.0f}), thickness {me.mean_thickness:.3f} mm; mesh "
+            f"(the cap is {gp.area_primary:.0f} before the {trim:g} mm rim trim), thickness "
+            f"{me.mean_thickness:.3f} mm; mesh "
             + ", ".join(f"{k} {v['cells']}" for k, v in m.summary["quality"].items())
             + f"; model {f.summary['feb']}")
