@@ -80,22 +80,26 @@ __all__ = [
     # values between the stages
     "Surface", "Part", "HIP_PARTS", "Cartilage", "HipCartilage", "CartilageMeasures", "HipMesh",
     "Scenario", "PlotFile", "ResultsSummary", "StageOutput", "FebWriteResult", "RunResult",
-    "QualityReport", "PipelineResult", "GapCartilage", "GapMeasures", "GapChecks", "GapLayer",
+    "QualityReport", "PipelineResult",
     # settings
     "HipParams", "FemoralParams", "AcetabularParams", "InterfaceParams", "HipMeshOptions",
     "QualityThresholds", "CartilageOptions", "SolveOptions", "PipelineOptions", "override",
-    "load_params", "load_scenario", "GapParams", "SacroiliacParams", "PubicParams",
-    "GapOptions", "GapLoad",
+    "load_params", "load_scenario",
     # functions
     "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
     "generate_hip_cartilage", "mesh_hip", "quality_report", "write_feb", "validate_feb",
     "read_feb_parts", "run_febio", "read_xplt", "load_results",
     "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
-    "run_pipeline", "generate_gap_cartilage", "gap_checks", "gap_measures", "gap_layer_part",
-    "mesh_gap", "mesh_hip_with_sacrum", "write_gap_feb", "gap_stage", "gap_phantom",
-    "GapPhantom", "sacrum_phantom",
+    "run_pipeline",
     # errors
     "CargenError", "InputError", "GeometryError", "CartilageError", "MeshingError",
     "QualityError", "ValidationError", "SolverError", "FebioNotFoundError", "ResultsError",
     "PipelineError",
+]
+# the gap joints (sacroiliac, pubic): values, settings, functions
+__all__ += [
+    "GapCartilage", "GapMeasures", "GapChecks", "GapLayer", "GapParams", "SacroiliacParams",
+    "PubicParams", "GapOptions", "GapLoad", "GapPhantom", "generate_gap_cartilage",
+    "gap_checks", "gap_measures", "gap_layer_part", "mesh_gap", "mesh_hip_with_sacrum",
+    "write_gap_feb", "gap_stage", "gap_phantom", "sacrum_phantom",
 ]
