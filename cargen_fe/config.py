@@ -57,7 +57,22 @@ def _number(text: str) -> float:
 
 
 def _coerce(where: str, current: Any, value: Any) -> Any:
-    """``value`` as the type of the field's current value (strings are parsed)."""
+    """``value`` as the type of the field's current value (strings are parsed).
+
+    A field whose current value is ``None`` is an optional number (a value derived from the
+    data unless given): ``"auto"``, ``"none"`` or ``""`` keep it unset, anything else must
+    be a number.
+    """
+    if current is None:
+        if value is None or (isinstance(value, str)
+                             and value.strip().lower() in {"auto", "none", ""}):
+            return None
+        try:
+            if isinstance(value, bool):
+                raise ValueError
+            return float(value) if not isinstance(value, str) else _number(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{where} = {value!r}: need a number (or auto)") from None
     try:
         if isinstance(current, bool):
             if isinstance(value, bool):
@@ -149,7 +164,9 @@ def override(obj: T, values: Mapping[str, Any], *, what: str = "setting") -> T:
         if unknown:
             raise InputError(f"{what} [{section}]: unknown key(s) {', '.join(unknown)}; known: "
                              f"{', '.join(sorted(known))}")
-        new = {k: _coerce(f"{what} {section}.{k}", getattr(cur, k), v) for k, v in items.items()}
+        optional = {f.name for f in dataclasses.fields(cur) if "None" in str(f.type)}
+        new = {k: _coerce(f"{what} {section}.{k}", None if k in optional else getattr(cur, k), v)
+               for k, v in items.items()}
         changes[section] = dataclasses.replace(cur, **new)
     return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
 
@@ -245,7 +262,11 @@ def to_toml(obj: Any, header: str = "", notes: Mapping[str, str] | None = None) 
         lines.append(f"[{name}]")
         sec = getattr(obj, name)
         for f in dataclasses.fields(sec):
-            line = f"{f.name} = {toml_value(getattr(sec, f.name))}"
+            value = getattr(sec, f.name)
             note = notes.get(f"{name}.{f.name}")
+            if value is None:  # an optional value left unset: TOML has no null
+                lines.append(f"# {f.name} = (not set{': ' + note if note else ''})")
+                continue
+            line = f"{f.name} = {toml_value(value)}"
             lines.append(f"{line}  # {note}" if note else line)
     return "\n".join(lines) + "\n"

@@ -3,10 +3,67 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 
 from ..surface import Surface
 
-__all__ = ["SurfaceDistance", "WindingNumbers"]
+__all__ = ["SurfaceDistance", "WindingNumbers", "within_reach"]
+
+
+def within_reach(points: np.ndarray, other: np.ndarray, reach: float) -> np.ndarray:
+    """Which points may lie within ``reach`` mm of a cloud of other points.
+
+    A cheap prefilter before exact distances: the other points mark the cells of a voxel
+    grid (at most 128 cells along the longest side), the marks are dilated by ``reach``, and
+    a point is kept when its cell is marked. Every point truly within ``reach`` of one of
+    ``other`` is kept (the result is a superset); the cost is linear in the number of
+    points, whereas a k-d tree query of far points is slow.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    other : (m, 3) float
+    reach : float
+        mm.
+
+    Returns
+    -------
+    (n,) bool
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> within_reach(np.array([[0.0, 0, 0], [50, 0, 0]]), np.array([[3.0, 0, 0]]), 5.0)
+    array([ True, False])
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    other = np.asarray(other, dtype=np.float64).reshape(-1, 3)
+    out = np.zeros(len(points), dtype=bool)
+    if not len(points) or not len(other):
+        return out
+    near = np.all((other >= points.min(axis=0) - reach) & (other <= points.max(axis=0) + reach),
+                  axis=1)
+    other = other[near]
+    if not len(other):
+        return out
+    extent = float((other.max(axis=0) - other.min(axis=0)).max()) + 2.0 * reach
+    cell = max(reach / 3.0, extent / 128.0, 1e-6)
+    lo = other.min(axis=0) - reach - cell
+    dims = np.floor((other.max(axis=0) + reach + cell - lo) / cell).astype(np.int64) + 1
+    occupied = np.zeros(dims, dtype=bool)
+    k = np.floor((other - lo) / cell).astype(np.int64)
+    occupied[k[:, 0], k[:, 1], k[:, 2]] = True
+    r = int(np.ceil(reach / cell))
+    g = np.arange(-r, r + 1)
+    offsets = np.stack(np.meshgrid(g, g, g, indexing="ij"))
+    closest = np.maximum(np.abs(offsets) - 1, 0) * cell  # nearest approach of two cells
+    ball = np.sqrt((closest ** 2).sum(axis=0)) <= reach
+    occupied = binary_dilation(occupied, structure=ball)
+    q = np.floor((points - lo) / cell).astype(np.int64)
+    inside = np.all((q >= 0) & (q < dims), axis=1)
+    qi = q[inside]
+    out[inside] = occupied[qi[:, 0], qi[:, 1], qi[:, 2]]
+    return out
 
 
 class SurfaceDistance:

@@ -1,9 +1,9 @@
 """Face regions on a surface, as boolean masks: boundary, trimming in mm, ears, components,
-growth.
+growth, rings, distance to the rim.
 
 A *region* is a ``(m,) bool`` mask over ``surface.faces``. All widths are in millimetres and
-measured along the surface (Dijkstra over mesh edges), so they mean the same on a fine and a
-coarse mesh of the same bone.
+measured along the surface (Dijkstra over mesh edges; :func:`rim_distance` by the distance
+to the sampled rim), so they mean the same on a fine and a coarse mesh of the same bone.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
 
 from ..surface import Surface
 
@@ -23,6 +24,8 @@ __all__ = [
     "largest_component",
     "grow",
     "distance_from_boundary",
+    "rim_distance",
+    "face_rings",
 ]
 
 
@@ -136,3 +139,59 @@ def grow(surface: Surface, mask: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     out = np.zeros_like(mask)
     out[keep] = True
     return out
+
+
+def rim_distance(surface: Surface, mask: np.ndarray, vertices: np.ndarray, limit: float,
+                 spacing: float | None = None) -> np.ndarray:
+    """Distance (mm) of some vertices to the rim of a region, capped at ``limit``.
+
+    The rim (every boundary loop of the region) is sampled every ``spacing`` mm (default
+    ``limit / 30``, at most 0.1 mm) and the distance is the straight one to the nearest
+    sample. Within a few mm of the rim it equals the distance along a bone surface to well
+    under 1 % (curvature radii above 10 mm), and unlike a path along mesh edges it does not
+    depend on how the surface is triangulated.
+
+    Parameters
+    ----------
+    surface : Surface
+    mask : (m,) bool
+        Region faces.
+    vertices : (p,) int
+        Vertex ids to measure.
+    limit : float
+        Distances are capped here (mm); the cost grows with it.
+    spacing : float, optional
+        Rim sampling step (mm).
+
+    Returns
+    -------
+    (p,) float
+        ``limit`` where the region has no rim (a closed region).
+    """
+    vertices = np.asarray(vertices, dtype=np.int64)
+    if limit <= 0:
+        return np.zeros(len(vertices))
+    step = spacing or min(0.1, limit / 30.0)
+    e = surface.edges[region_edge_counts(surface, mask) == 1]
+    if not len(e):
+        return np.full(len(vertices), float(limit))
+    a, b = surface.points[e[:, 0]], surface.points[e[:, 1]]
+    ns = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step).astype(np.int64))
+    seg = np.repeat(np.arange(len(e)), ns + 1)
+    first = np.repeat(np.cumsum(np.r_[0, ns[:-1] + 1]), ns + 1)
+    frac = (np.arange(len(seg)) - first) / np.repeat(ns, ns + 1)
+    samples = a[seg] + frac[:, None] * (b - a)[seg]
+    d, _ = cKDTree(samples).query(surface.points[vertices], distance_upper_bound=limit)
+    return np.minimum(d, limit)
+
+
+def face_rings(surface: Surface, faces: np.ndarray, rings: int) -> np.ndarray:
+    """(k,) int: the given faces and every face within ``rings`` vertex rings of them
+    (ring 1 = the faces sharing a vertex with one of them), sorted."""
+    m = np.zeros(surface.n_faces, dtype=bool)
+    m[np.asarray(faces, dtype=np.int64)] = True
+    for _ in range(max(rings, 0)):
+        v = np.zeros(surface.n_points, dtype=bool)
+        v[surface.faces[m].ravel()] = True
+        m = v[surface.faces].any(axis=1)
+    return np.flatnonzero(m)
