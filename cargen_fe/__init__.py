@@ -16,10 +16,12 @@ True
 from __future__ import annotations
 
 from ._version import __version__
+from .cartilage.bone_repair import JointRepair, repair_joint_bones
 from .cartilage.gap import GapCartilage, generate_gap_cartilage
 from .cartilage.gap_checks import GapChecks, GapMeasures, gap_checks, gap_measures
 from .cartilage.gap_params import GapParams, PubicParams, SacroiliacParams
 from .cartilage.generate import HipCartilage, generate_hip_cartilage
+from .cartilage.joint import JointSpace
 from .cartilage.measures import CartilageMeasures
 from .cartilage.model import Cartilage
 from .cartilage.params import (
@@ -27,6 +29,9 @@ from .cartilage.params import (
     FemoralParams,
     HipParams,
     InterfaceParams,
+    JointParams,
+    RepairParams,
+    ThicknessParams,
     load_params,
 )
 from .cleaning import clean_surface
@@ -80,15 +85,16 @@ __all__ = [
     # values between the stages
     "Surface", "Part", "HIP_PARTS", "Cartilage", "HipCartilage", "CartilageMeasures", "HipMesh",
     "Scenario", "PlotFile", "ResultsSummary", "StageOutput", "FebWriteResult", "RunResult",
-    "QualityReport", "PipelineResult",
+    "QualityReport", "PipelineResult", "JointSpace", "JointRepair",
     # settings
-    "HipParams", "FemoralParams", "AcetabularParams", "InterfaceParams", "HipMeshOptions",
+    "HipParams", "FemoralParams", "AcetabularParams", "ThicknessParams", "JointParams",
+    "RepairParams", "InterfaceParams", "HipMeshOptions",
     "QualityThresholds", "CartilageOptions", "SolveOptions", "PipelineOptions", "override",
     "load_params", "load_scenario",
     # functions
     "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
-    "generate_hip_cartilage", "mesh_hip", "quality_report", "write_feb", "validate_feb",
-    "read_feb_parts", "run_febio", "read_xplt", "load_results",
+    "generate_hip_cartilage", "repair_joint_bones", "mesh_hip", "quality_report", "write_feb",
+    "validate_feb", "read_feb_parts", "run_febio", "read_xplt", "load_results",
     "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
     "run_pipeline",
     # errors

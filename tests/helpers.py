@@ -40,3 +40,70 @@ def phantom_cartilage(edge: float = 2.0):
 
     ph = phantom(edge)
     return generate_hip_cartilage(ph.femur, ph.pelvis)
+
+
+def top_distance(c) -> np.ndarray:
+    """(p,) float: distance of each articulating-surface vertex of a cartilage to its bone
+    (the mean of it is the issue's "mean thickness"), measured independently of the model."""
+    from cargen_fe.geometry.distance import SurfaceDistance
+
+    return SurfaceDistance(c.bone)(c.top_points)[0]
+
+
+def thin_fraction(c, band: float = 3.0, thin: float = 0.3) -> float:
+    """Area fraction of the articulating surface farther than ``band`` mm from the rim (along
+    the bone, Dijkstra) whose distance to the bone is below ``thin`` mm."""
+    from cargen_fe.geometry.regions import distance_from_boundary
+
+    mask = np.zeros(c.bone.n_faces, dtype=bool)
+    mask[c.footprint] = True
+    inner = distance_from_boundary(c.bone, mask)[c.vertices] > band
+    a = c.top_surface.vertex_areas
+    return float(a[inner & (top_distance(c) < thin)].sum() / a[inner].sum())
+
+
+def joint_axis(femur: Surface, pelvis: Surface, reach: float = 6.0) -> np.ndarray:
+    """Unit vector from the socket toward the head: the area-weighted mean outward normal of
+    the pelvis faces within ``reach`` mm of the femur. Moving the femur along it widens the
+    joint space over the whole socket."""
+    from cargen_fe.geometry.distance import SurfaceDistance
+
+    d = SurfaceDistance(femur)(pelvis.face_centroids)[0]
+    m = d < reach
+    n = (pelvis.face_normals[m] * pelvis.face_areas[m, None]).sum(axis=0)
+    return n / np.linalg.norm(n)
+
+
+def fold_vertex(femur: Surface, pelvis: Surface, s: float = 0.6) -> tuple[Surface, int]:
+    """The femur with one vertex in the middle of the joint folded over its neighbour: the
+    vertex nearest the centre of the closest 2 % of the femur is moved to ``w + s (w - v)``
+    past its first neighbour ``w``."""
+    from cargen_fe.geometry.distance import SurfaceDistance
+
+    d = SurfaceDistance(pelvis)(femur.points)[0]
+    near = np.flatnonzero(d < np.percentile(d, 2))
+    c = femur.points[near].mean(axis=0)
+    v = int(near[np.argmin(np.linalg.norm(femur.points[near] - c, axis=1))])
+    w = int(femur.vertex_adjacency[v].indices[0])
+    pts = femur.points.copy()
+    pts[v] = pts[w] + s * (pts[w] - pts[v])
+    return Surface(pts, femur.faces, femur.name + " (folded)"), v
+
+
+def check_hip_geometry(hip) -> None:
+    """Both closed surfaces closed, manifold, outward, free of self-intersections (folds
+    included), no cartilage-cartilage overlap, tops outside the other cartilage and bone."""
+    import igl
+
+    from cargen_fe.geometry.intersect import intersecting_pairs, self_intersections
+
+    for c in (hip.femoral, hip.acetabular):
+        s = c.closed_surface
+        assert s.is_closed and s.is_edge_manifold and s.is_consistently_oriented, c.name
+        assert s.volume > 0, c.name
+        assert len(self_intersections(s, exclude_shared=False)) == 0, c.name
+    cf, ca = hip.femoral.closed_surface, hip.acetabular.closed_surface
+    assert len(intersecting_pairs(cf.points, cf.faces, ca.points, ca.faces)) == 0
+    for me, other in ((hip.femoral, ca), (hip.acetabular, cf)):
+        q = np.vstack([me.top_points, me.top_surface.face_centroids])
+        assert np.all(igl.fast_winding_number(other.points, other.faces, q) < 0.5), me.name

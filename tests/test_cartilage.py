@@ -142,7 +142,9 @@ def test_empty_step_is_named():
     p = override(HipParams(), {"femoral.delta": 1.0})
     with pytest.raises(CartilageError, match="distance filtering.*1.0 mm.*closest"):
         generate_hip_cartilage(ph.femur, ph.pelvis, p)
-    p = override(HipParams(), {"acetabular.extrusion_trim_width": 60.0})
+    # the extruded part is the paper model's
+    p = override(HipParams(), {"thickness.model": "paper",
+                               "acetabular.extrusion_trim_width": 60.0})
     with pytest.raises(CartilageError, match="extrusion trimming"):
         generate_hip_cartilage(ph.femur, ph.pelvis, p)
 
@@ -167,4 +169,12 @@ def test_params_toml_round_trip(tmp_path):
         load_params(path)
     with pytest.raises(InputError, match="positive"):
         override(HipParams(), {"femoral.delta": -1})
-    assert dataclasses.asdict(HipParams())["femoral"]["delta"] == 4.2
+    with pytest.raises(InputError, match="thickness.model"):
+        override(HipParams(), {"thickness.model": "blend"})
+    # delta is derived from the hip unless set; "auto" unsets it again; the paper's preset
+    assert dataclasses.asdict(HipParams())["femoral"]["delta"] is None
+    assert override(p, {"femoral.delta": "auto"}).femoral.delta is None
+    assert HipParams.paper().femoral.delta == 4.2 and load_params("paper") == HipParams.paper()
+    # an unset optional value is written as a comment and reads back unset
+    path.write_text(params_to_toml(HipParams()))
+    assert "# delta = (not set" in path.read_text() and load_params(path) == HipParams()

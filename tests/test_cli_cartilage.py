@@ -67,3 +67,27 @@ def test_cartilage_errors_are_one_line_and_leave_nothing(tmp_path, bones, capsys
     assert "Traceback" not in err
     assert not out.exists() or not any(p.name.endswith((".ply", ".npz", ".json"))
                                        for p in out.iterdir())
+
+
+def test_cartilage_joint_space_paper_preset_and_picture(tmp_path, bones, capsys):
+    out = tmp_path / "rest"
+    rc = main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(out), "--joint-space",
+               "2.5", "--picture", "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["joint_space"]["median"] == pytest.approx(2.5, abs=0.011)
+    assert summary["rest_position"]["distance"] > 0.3
+    assert summary["femoral"]["thin_fraction"] == 0.0
+    assert set(summary["femoral"]["thickness_percentiles"]) == {"p5", "p25", "p50", "p75",
+                                                                "p95"}
+    text = (out / "params.toml").read_text()
+    assert "target_gap = 2.5  # user" in text
+    assert "# derived from this hip" in text
+    assert (out / "cartilage.png").stat().st_size > 10_000
+    measures = json.loads((out / "measures.json").read_text())
+    assert measures["derived_parameters"]["femoral.delta"] > 2.5
+    paper = tmp_path / "paper"
+    assert main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(paper), "--params",
+                 "paper", "-q"]) == 0
+    text = (paper / "params.toml").read_text()
+    assert 'model = "paper"  # user' in text and "delta = 4.2  # user" in text

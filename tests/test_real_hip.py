@@ -1,14 +1,21 @@
-"""The shared real hip: invariants and closeness to the research code's measures."""
+"""The shared real hip: the issue-11 criteria (thickness without artefacts, coverage that
+follows the joint space, no fold copied from the bone) and the paper preset against the
+research code's measures."""
 
 from __future__ import annotations
 
 import functools
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import check_hip_geometry, fold_vertex, joint_axis, thin_fraction, top_distance
 
+from cargen_fe.cartilage.generate import generate_hip_cartilage
+from cargen_fe.cartilage.params import HipParams
 from cargen_fe.geometry.distance import SurfaceDistance
-from cargen_fe.geometry.intersect import intersecting_pairs, self_intersections
+from cargen_fe.surface import Surface
 
 pytestmark = [pytest.mark.slow, pytest.mark.needs_shared]
 
@@ -17,16 +24,18 @@ RESEARCH = {"femoral": (5891.0, 0.84), "acetabular": (3122.0, 0.99)}
 
 
 @functools.lru_cache(maxsize=1)
-def _hip(hip_dir_str: str):
-    from pathlib import Path
-
-    from cargen_fe.cartilage.generate import generate_hip_cartilage
+def _bones(hip_dir_str: str):
     from cargen_fe.io import read_surface
 
     d = Path(hip_dir_str)
-    femur, _ = read_surface(d / "lfemur.stl")
-    pelvis, _ = read_surface(d / "lpelvis.stl")
-    return generate_hip_cartilage(femur, pelvis)
+    return read_surface(d / "lfemur.stl")[0], read_surface(d / "lpelvis.stl")[0]
+
+
+@functools.lru_cache(maxsize=4)
+def _hip(hip_dir_str: str, preset: str = "default"):
+    femur, pelvis = _bones(hip_dir_str)
+    return generate_hip_cartilage(femur, pelvis,
+                                  HipParams.paper() if preset == "paper" else HipParams())
 
 
 @pytest.fixture(scope="module")
@@ -34,39 +43,87 @@ def hip(hip_dir):
     return _hip(str(hip_dir))
 
 
-def test_measures_close_to_research_code(hip):
-    for m in (hip.femoral_measures, hip.acetabular_measures):
-        area, mean = RESEARCH[m.name]
-        assert abs(m.coverage_area - area) / area < 0.15, (m.name, m.coverage_area)
-        assert abs(m.mean_thickness_vertex - mean) / mean < 0.15, (m.name, m.mean_thickness_vertex)
-    assert 1500 < hip.contact_area < 2600  # research code: about 2017 mm^2
+def test_thickness_without_artefacts(hip):
+    """Outside a 3 mm rim band at most 3 % of either top surface is thinner than 0.3 mm, and
+    the mean thickness (mean over top vertices of the distance to the bone) is >= 0.9 mm."""
+    for c, m in ((hip.femoral, hip.femoral_measures), (hip.acetabular, hip.acetabular_measures)):
+        assert thin_fraction(c) <= 0.03, c.name
+        assert top_distance(c).mean() >= 0.9, c.name
+        assert m.thin_fraction <= 0.03 and m.mean_top_distance >= 0.9
 
 
-def test_invariants(hip):
+def test_geometry_is_clean(hip):
+    check_hip_geometry(hip)
     for c in (hip.femoral, hip.acetabular):
-        s = c.closed_surface
-        assert s.is_closed and s.is_edge_manifold and s.is_consistently_oriented
-        assert s.volume > 0
-        assert len(self_intersections(s)) == 0
         d, _, _ = SurfaceDistance(c.bone)(c.base_points)
         assert d.max() <= 1e-9
-    cf, ca = hip.femoral.closed_surface, hip.acetabular.closed_surface
-    assert len(intersecting_pairs(cf.points, cf.faces, ca.points, ca.faces)) == 0
-    import igl
-
-    for me, other in ((hip.femoral, ca), (hip.acetabular, cf)):
-        q = np.vstack([me.top_points, me.top_surface.face_centroids])
-        assert np.all(igl.fast_winding_number(other.points, other.faces, q) < 0.5)
     assert hip.femoral_measures.rim_loops == 2  # a ring around the fovea, as in the research
 
 
-def test_same_defaults_on_a_coarser_segmentation(hip, hip_dir):
+def test_coverage_follows_the_joint_space(hip, hip_dir):
+    """The femur moved 1.5 mm away from the pelvis along the joint axis: both coverage areas
+    within 10 % (the paper's fixed filters lose 63 % of the acetabular cartilage)."""
+    femur, pelvis = _bones(str(hip_dir))
+    moved = Surface(femur.points + 1.5 * joint_axis(femur, pelvis), femur.faces, "moved")
+    far = generate_hip_cartilage(moved, pelvis)
+    assert far.joint.median > hip.joint.median + 0.5
+    for a, b in ((hip.femoral_measures, far.femoral_measures),
+                 (hip.acetabular_measures, far.acetabular_measures)):
+        assert abs(b.coverage_area - a.coverage_area) <= 0.10 * a.coverage_area, a.name
+    assert far.femoral_measures.thin_fraction <= 0.03
+    check_hip_geometry(far)
+
+
+def test_a_folded_bone_vertex_is_not_copied(hip, hip_dir):
+    femur, pelvis = _bones(str(hip_dir))
+    folded, v = fold_vertex(femur, pelvis)
+    res = generate_hip_cartilage(folded, pelvis)
+    assert res.repair.femur_report.intersections_before > 0
+    assert res.repair.femur_report.vertices_moved == 1
+    assert v in res.femoral.vertices  # the fold was under the cartilage
+    check_hip_geometry(res)
+    assert (abs(res.femoral_measures.coverage_area - hip.femoral_measures.coverage_area)
+            < 0.01 * hip.femoral_measures.coverage_area)
+
+
+def test_cartilage_stage_wall_time(hip_dir, tmp_path):
+    """`cargen-fe cartilage` (read, clean, generate, check, write) within 5 s.
+
+    Best of 2 runs. Other jobs on a shared machine inflate the wall time but hardly the
+    process's CPU time, which bounds the wall time of an idle machine (the work is
+    single-threaded), so the smaller of the two is held to 5 s (benchmarks/bench_cartilage.py
+    prints both).
+    """
+    from cargen_fe.cli import main
+
+    best = np.inf
+    for i in range(2):
+        t0, c0 = time.perf_counter(), time.process_time()
+        rc = main(["cartilage", str(hip_dir / "lfemur.stl"), str(hip_dir / "lpelvis.stl"),
+                   "-o", str(tmp_path / f"out{i}"), "-q"])
+        best = min(best, time.perf_counter() - t0, time.process_time() - c0)
+        assert rc == 0
+    assert best <= 5.0, best
+
+
+def test_paper_preset_matches_the_research_code(hip_dir):
+    paper = _hip(str(hip_dir), "paper")
+    for m in (paper.femoral_measures, paper.acetabular_measures):
+        area, mean = RESEARCH[m.name]
+        assert abs(m.coverage_area - area) / area < 0.15, (m.name, m.coverage_area)
+        assert abs(m.mean_thickness_vertex - mean) / mean < 0.15, (m.name,
+                                                                  m.mean_thickness_vertex)
+    assert 1500 < paper.contact_area < 2600  # research code: about 2017 mm^2
+    # its blend decays over the grown region: the artefact the default model removes
+    assert paper.femoral_measures.thin_fraction > 0.10
+
+
+def test_same_defaults_on_a_coarser_segmentation(hip):
     """The shared hip decimated to a quarter of its triangles (edges about 2.1 mm on the femur
     and 3.1 mm on the pelvis, coarser than most segmentations) gives the same cartilage with
     the same defaults: widths are in mm, not in triangle layers."""
     import igl
 
-    from cargen_fe.cartilage.generate import generate_hip_cartilage
     from cargen_fe.cleaning import clean_surface
 
     coarse = []

@@ -1,16 +1,25 @@
-"""Measures of generated cartilage: coverage, thickness, volume, contact area, gap."""
+"""Measures of generated cartilage: coverage, thickness (mean, percentiles, thin area),
+volume, contact area, gap."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..geometry.distance import SurfaceDistance
+from ..geometry.regions import rim_distance
 from ..records import Record
 from .model import Cartilage
 
-__all__ = ["CartilageMeasures", "cartilage_measures", "contact_area", "format_table"]
+__all__ = ["CartilageMeasures", "cartilage_measures", "contact_area", "format_table",
+           "THIN_THICKNESS", "PERCENTILES"]
+
+#: Cartilage thinner than this (mm) away from the rim counts as thin (an artefact).
+THIN_THICKNESS = 0.3
+
+#: Thickness percentiles reported.
+PERCENTILES = (5, 25, 50, 75, 95)
 
 
 @dataclass(frozen=True)
@@ -19,7 +28,10 @@ class CartilageMeasures(Record):
 
     ``mean_thickness`` is area-weighted over the footprint (independent of the mesh);
     ``mean_thickness_vertex`` is the plain mean over footprint vertices, the research
-    code's definition.
+    code's definition; ``mean_top_distance`` the mean over articulating-surface vertices of
+    their distance to the bone (nan when not measured). ``thickness_percentiles`` are
+    area-weighted (keys ``p5`` ... ``p95``). ``thin_fraction`` is the part of the area
+    farther than ``rim_band`` mm from the rim that is thinner than ``thin_thickness``.
     """
 
     name: str
@@ -31,6 +43,11 @@ class CartilageMeasures(Record):
     n_faces: int
     n_vertices: int
     rim_loops: int
+    thickness_percentiles: dict[str, float] = field(default_factory=dict)
+    mean_top_distance: float = float("nan")
+    thin_fraction: float = float("nan")
+    rim_band: float = 3.0
+    thin_thickness: float = THIN_THICKNESS
 
 
 def _loops(c: Cartilage) -> int:
@@ -46,10 +63,34 @@ def _loops(c: Cartilage) -> int:
     return len(np.unique(lab[np.unique(e)]))
 
 
-def cartilage_measures(c: Cartilage) -> CartilageMeasures:
-    """Coverage area, thickness and volume of one cartilage."""
+def _weighted_percentiles(x: np.ndarray, w: np.ndarray, q: tuple[int, ...]) -> list[float]:
+    o = np.argsort(x)
+    cw = np.cumsum(w[o])
+    cw = (cw - 0.5 * w[o]) / cw[-1]
+    return [float(v) for v in np.interp(np.asarray(q) / 100.0, cw, x[o])]
+
+
+def cartilage_measures(c: Cartilage, *, rim_band: float = 3.0,
+                       to_bone: SurfaceDistance | None = None) -> CartilageMeasures:
+    """Coverage area, thickness and volume of one cartilage.
+
+    Parameters
+    ----------
+    c : Cartilage
+    rim_band : float
+        Width (mm) of the band along the rim that the thin-area fraction leaves out.
+    to_bone : SurfaceDistance, optional
+        Distance tree of ``c.bone``, for ``mean_top_distance``.
+    """
     base = c.base_surface
     va = base.vertex_areas
+    mask = np.zeros(c.bone.n_faces, dtype=bool)
+    mask[c.footprint] = True
+    inner = rim_distance(c.bone, mask, c.vertices, rim_band) >= rim_band
+    a_in = float(va[inner].sum())
+    thin = float(va[inner & (c.thickness < THIN_THICKNESS)].sum() / a_in) if a_in > 0 else 0.0
+    pct = _weighted_percentiles(c.thickness, va, PERCENTILES)
+    top = float(to_bone(c.top_points)[0].mean()) if to_bone is not None else float("nan")
     return CartilageMeasures(
         name=c.name,
         coverage_area=float(base.area),
@@ -60,6 +101,10 @@ def cartilage_measures(c: Cartilage) -> CartilageMeasures:
         n_faces=int(len(c.footprint)),
         n_vertices=int(len(c.vertices)),
         rim_loops=_loops(c),
+        thickness_percentiles={f"p{q}": v for q, v in zip(PERCENTILES, pct, strict=True)},
+        mean_top_distance=top,
+        thin_fraction=thin,
+        rim_band=float(rim_band),
     )
 
 
@@ -73,11 +118,15 @@ def contact_area(a: Cartilage, b: Cartilage, tolerance: float = 0.1) -> float:
 
 def format_table(rows: list[CartilageMeasures], contact: float, min_gap: float) -> str:
     """A short readable table of the measures."""
-    head = f"{'cartilage':<12}{'area mm^2':>11}{'mean mm':>9}{'max mm':>8}{'volume mm^3':>13}"
+    head = (f"{'cartilage':<12}{'area mm^2':>11}{'mean mm':>9}{'p5-p95 mm':>12}{'max mm':>8}"
+            f"{'thin %':>8}{'volume mm^3':>13}")
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r.name:<12}{r.coverage_area:>11.0f}{r.mean_thickness:>9.2f}"
-                     f"{r.max_thickness:>8.2f}{r.volume:>13.0f}")
+        p = r.thickness_percentiles
+        rng = f"{p.get('p5', float('nan')):.2f}-{p.get('p95', float('nan')):.2f}"
+        lines.append(f"{r.name:<12}{r.coverage_area:>11.0f}{r.mean_thickness:>9.2f}{rng:>12}"
+                     f"{r.max_thickness:>8.2f}{100 * r.thin_fraction:>8.1f}{r.volume:>13.0f}")
     lines.append(f"contact area {contact:.0f} mm^2; minimum bone-to-bone distance "
-                 f"{min_gap:.2f} mm")
+                 f"{min_gap:.2f} mm (thin: thinner than {THIN_THICKNESS} mm farther than "
+                 f"{rows[0].rim_band if rows else 3.0:g} mm from the rim)")
     return "\n".join(lines)

@@ -8,7 +8,8 @@ only when every one of them was written)::
     femoral_base.ply, femoral_top.ply     bone-side and articulating surfaces
     acetabular_cartilage.ply, acetabular_base.ply, acetabular_top.ply
     cartilage.npz                         exact arrays (bones, footprints, thickness, normals)
-    params.toml                           the parameters used
+    params.toml                           every parameter used, each with where it came from
+                                          (default, derived from this hip, or user)
     measures.json                         the measures (written last)
 """
 
@@ -92,8 +93,10 @@ def write_cartilage_dir(outdir: str | os.PathLike[str], hip: HipCartilage,
             write_surface(stage / f"{c.name}_top.ply", c.top_surface)
             for k in ("footprint", "vertices", "normals", "thickness", "extruded"):
                 arrays[f"{c.name}_{k}"] = getattr(c, k)
-        np.savez_compressed(stage / "cartilage.npz", **arrays)  # type: ignore[arg-type]
-        (stage / "params.toml").write_text(params_to_toml(hip.params), encoding="utf-8")
+        # uncompressed: compressing 6 MB of float64 costs more than the rest of the write
+        np.savez(stage / "cartilage.npz", **arrays)  # type: ignore[arg-type]
+        (stage / "params.toml").write_text(params_to_toml(hip.params, hip.param_notes()),
+                                           encoding="utf-8")
         measures = hip.measures_dict()
         if extra:
             measures.update(extra)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
 
 from ..cartilage.gap_params import GAP_SECTIONS, GapParams, load_gap_params
+from ..cartilage.params import PRESETS, HipParams, load_params
 from ..cartilage.params import SECTIONS as PARAM_SECTIONS
-from ..cartilage.params import HipParams, load_params
 from ..config import load_toml_overrides, override, parse_assignment, sections
 from ..errors import InputError
 from ..febio.scenario import Scenario, load_scenario
@@ -33,8 +34,13 @@ def add_param_flags(p: argparse.ArgumentParser, *, scenario: bool = False) -> No
     """``--params``, ``--set`` and ``--units``; with ``scenario`` ``--set`` also takes
     scenario keys."""
     p.add_argument("--params", metavar="FILE", type=Path,
-                   help="TOML file with [femoral], [acetabular], [interface] tables; missing "
-                        "values keep the defaults (see README, 'Parameters')")
+                   help="TOML file with [femoral], [acetabular], [thickness], [joint], "
+                        "[repair], [interface] tables; missing values keep the defaults (see "
+                        "README, 'Parameters'); 'paper' selects the paper's method")
+    p.add_argument("--joint-space", metavar="MM", type=float, dest="joint_space",
+                   help="rest-position correction: translate the femur along the joint axis "
+                        "until the median joint space is MM before building the cartilage "
+                        "(supine scans are pre-loaded); sets joint.target_gap")
     also = (" or a scenario value, e.g. --set load.displacement=0.5" if scenario else "")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    help="override one parameter, e.g. --set femoral.delta=4.5" + also
@@ -74,7 +80,8 @@ def params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("para
                      ) -> HipParams:
     """The cartilage parameters: defaults, then ``--params FILE``, then ``--set``."""
     path = getattr(args, "params", None)
-    if "gap" in allowed and path is not None:  # the file may hold gap tables too
+    preset = path is not None and os.fspath(path) in PRESETS and not os.path.exists(path)
+    if "gap" in allowed and path is not None and not preset:  # the file may hold gap tables
         values = {k: v for k, v in load_toml_overrides(path).items()
                   if k.split(".", 1)[0] not in GAP_SECTIONS}
         try:
@@ -83,7 +90,10 @@ def params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("para
             raise InputError(f"{path}: {exc}") from None
     else:
         params = load_params(path)
-    return override(params, _sets(args, allowed)["params"], what="parameter")
+    sets: dict[str, Any] = dict(_sets(args, allowed)["params"])
+    if getattr(args, "joint_space", None) is not None:
+        sets["joint.target_gap"] = args.joint_space
+    return override(params, sets, what="parameter")
 
 
 def gap_params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("gap",)

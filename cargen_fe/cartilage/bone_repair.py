@@ -1,0 +1,91 @@
+"""Local repair of the bones under and around the cartilage, before it is built.
+
+The cartilage's base *is* the bone (its own triangles, distance 0), so a fold or a
+self-intersection of the bone there would be copied into the closed cartilage surface, and
+the meshing stage - which never touches the footprint and one ring around it - could not
+remove it either. :func:`repair_joint_bones` runs
+:func:`~cargen_fe.geometry.local_repair.repair_zone` on each bone over its footprint and
+``rings`` face rings around it: the smallest vertex moves that remove the intersections,
+folds and slivers there (faces and face ids unchanged). The repaired bones are then *the*
+bones: the cartilage is built on them, they are written out and they are what meshing
+uses, so the footprint still coincides with the cartilage base.
+
+It takes cleaned (and, where a mesh-size adaptation runs first, adapted) bones and the
+footprints found on them, and returns the bones to build on; nothing else in cartilage
+generation depends on how they were repaired.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CartilageError, GeometryError
+from ..geometry.local_repair import LocalRepairReport, repair_zone
+from ..geometry.regions import face_rings
+from ..surface import Surface
+from .params import RepairParams
+
+__all__ = ["JointRepair", "repair_joint_bones"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class JointRepair:
+    """Bones after :func:`repair_joint_bones` and what was done to each."""
+
+    femur: Surface
+    pelvis: Surface
+    femur_report: LocalRepairReport
+    pelvis_report: LocalRepairReport
+
+    @property
+    def changed(self) -> bool:
+        return self.femur_report.changed or self.pelvis_report.changed
+
+    def to_dict(self) -> dict:
+        """The two reports (the bones themselves are written as files)."""
+        return {"femur": self.femur_report.to_dict(), "pelvis": self.pelvis_report.to_dict()}
+
+
+def repair_joint_bones(femur: Surface, pelvis: Surface, femoral_footprint: np.ndarray,
+                       acetabular_footprint: np.ndarray, params: RepairParams | None = None
+                       ) -> JointRepair:
+    """Repair both bones over their footprint and ``params.rings`` rings around it.
+
+    Parameters
+    ----------
+    femur, pelvis : Surface
+        Cleaned, closed bones (mm).
+    femoral_footprint, acetabular_footprint : (f,) int or (m,) bool
+        Face ids (or masks) of the footprints on the femur and on the pelvis.
+    params : RepairParams, optional
+
+    Returns
+    -------
+    JointRepair
+
+    Raises
+    ------
+    CartilageError
+        When intersections remain that local moves cannot remove (naming where).
+    """
+    p = params or RepairParams()
+    out = []
+    for bone, fp in ((femur, femoral_footprint), (pelvis, acetabular_footprint)):
+        fp = np.asarray(fp)
+        ids = np.flatnonzero(fp) if fp.dtype == bool else fp.astype(np.int64)
+        zone = face_rings(bone, ids, p.rings)
+        try:
+            out.append(repair_zone(bone, zone, sliver_angle=p.sliver_angle,
+                                   max_move=p.max_move))
+        except GeometryError as exc:
+            raise CartilageError(str(exc)) from None
+    (f, rf), (q, rp) = out
+    for r in (rf, rp):
+        if r.changed:
+            log.info("bone repair under the cartilage: %s", r.summary())
+    return JointRepair(f, q, rf, rp)
