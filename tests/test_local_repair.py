@@ -14,7 +14,7 @@ from cargen_fe.cleaning import triangle_angles
 from cargen_fe.config import override
 from cargen_fe.errors import CartilageError, GeometryError
 from cargen_fe.geometry.intersect import intersecting_pairs, self_intersections
-from cargen_fe.geometry.local_repair import repair_zone
+from cargen_fe.geometry.local_repair import repair_zone, zone_pairs
 from cargen_fe.surface import Surface
 
 
@@ -131,3 +131,25 @@ def test_without_repair_the_fold_is_refused_by_the_exact_check():
     with pytest.raises(CartilageError, match=r"femoral cartilage: the closed surface intersects "
                                              r"itself \(\d+ face pairs, the first near"):
         generate_hip_cartilage(bad, ph.pelvis, p)
+
+
+def test_zone_pairs_and_known_clean_faces():
+    ph = phantom(2.0)
+    bad, v = _folded(ph.femur)
+    big = np.flatnonzero(ph.femur.face_centroids[:, 2] > -5.0)
+    assert len(big) >= 2000  # the subset path
+    want = intersecting_pairs(bad.points, bad.faces, exclude_shared=False, only=big)
+    got = zone_pairs(bad.points, bad.faces, big)
+    assert len(want) > 0
+    assert np.array_equal(np.unique(np.sort(want, axis=1), axis=0), np.unique(got, axis=0))
+    # faces known to be clean are not checked again: declaring the fold's faces clean hides
+    # it, declaring only far faces clean does not
+    zone = _zone(ph.femur, v)
+    fold = np.isin(np.arange(bad.n_faces), zone)
+    hidden, rep = repair_zone(bad, zone, known_clean=fold)
+    assert not rep.changed and rep.zone_faces == 0
+    far = np.zeros(bad.n_faces, dtype=bool)
+    far[np.flatnonzero(np.linalg.norm(ph.femur.face_centroids - bad.points[v], axis=1) > 8)] = True
+    fixed, rep = repair_zone(bad, np.union1d(zone, np.flatnonzero(far)), known_clean=far)
+    assert rep.intersections_before > 0 and rep.vertices_moved == 1
+    assert rep.zone_faces == len(zone) - int(far[zone].sum())

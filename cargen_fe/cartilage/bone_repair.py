@@ -35,12 +35,18 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True, eq=False)
 class JointRepair:
-    """Bones after :func:`repair_joint_bones` and what was done to each."""
+    """Bones after :func:`repair_joint_bones` and what was done to each.
+
+    ``femur_zone`` and ``pelvis_zone`` ((m,) bool) are the faces now known to be free of
+    intersections: pass them as ``known_clean`` when the same bones are checked again.
+    """
 
     femur: Surface
     pelvis: Surface
     femur_report: LocalRepairReport
     pelvis_report: LocalRepairReport
+    femur_zone: np.ndarray | None = None
+    pelvis_zone: np.ndarray | None = None
 
     @property
     def changed(self) -> bool:
@@ -52,8 +58,8 @@ class JointRepair:
 
 
 def repair_joint_bones(femur: Surface, pelvis: Surface, femoral_footprint: np.ndarray,
-                       acetabular_footprint: np.ndarray, params: RepairParams | None = None
-                       ) -> JointRepair:
+                       acetabular_footprint: np.ndarray, params: RepairParams | None = None,
+                       known_clean: JointRepair | None = None) -> JointRepair:
     """Repair both bones over their footprint and ``params.rings`` rings around it.
 
     Parameters
@@ -63,6 +69,8 @@ def repair_joint_bones(femur: Surface, pelvis: Surface, femoral_footprint: np.nd
     femoral_footprint, acetabular_footprint : (f,) int or (m,) bool
         Face ids (or masks) of the footprints on the femur and on the pelvis.
     params : RepairParams, optional
+    known_clean : JointRepair, optional
+        An earlier result on these bones: its zones are not checked again.
 
     Returns
     -------
@@ -75,17 +83,24 @@ def repair_joint_bones(femur: Surface, pelvis: Surface, femoral_footprint: np.nd
     """
     p = params or RepairParams()
     out = []
-    for bone, fp in ((femur, femoral_footprint), (pelvis, acetabular_footprint)):
+    zones = []
+    before = ((None, None) if known_clean is None
+              else (known_clean.femur_zone, known_clean.pelvis_zone))
+    for bone, fp, clean in ((femur, femoral_footprint, before[0]),
+                            (pelvis, acetabular_footprint, before[1])):
         fp = np.asarray(fp)
         ids = np.flatnonzero(fp) if fp.dtype == bool else fp.astype(np.int64)
         zone = face_rings(bone, ids, p.rings)
         try:
             out.append(repair_zone(bone, zone, sliver_angle=p.sliver_angle,
-                                   max_move=p.max_move))
+                                   max_move=p.max_move, known_clean=clean))
         except GeometryError as exc:
             raise CartilageError(str(exc)) from None
+        mask = np.zeros(bone.n_faces, dtype=bool) if clean is None else clean.copy()
+        mask[zone] = True
+        zones.append(mask)
     (f, rf), (q, rp) = out
     for r in (rf, rp):
         if r.changed:
             log.info("bone repair under the cartilage: %s", r.summary())
-    return JointRepair(f, q, rf, rp)
+    return JointRepair(f, q, rf, rp, zones[0], zones[1])

@@ -252,15 +252,17 @@ def generate_hip_cartilage(femur: Surface, pelvis: Surface, params: HipParams | 
             break
         t0 = time.perf_counter()
         rep = repair_joint_bones(pair.femur, pair.pelvis, fem.footprint, ace.footprint,
-                                 p.repair)
+                                 p.repair, known_clean=repair)
         tm["bone repair"] = tm.get("bone repair", 0.0) + time.perf_counter() - t0
         if not rep.changed:
             repair = repair if repair is not None else rep
             break
-        # report what was found on the input bones; build again on the repaired ones
+        # report what was found on the input bones; build again on the repaired ones (the
+        # zone repaired now is not checked again)
         repair = rep if repair is None else JointRepair(rep.femur, rep.pelvis,
                                                         repair.femur_report,
-                                                        repair.pelvis_report)
+                                                        repair.pelvis_report,
+                                                        rep.femur_zone, rep.pelvis_zone)
         pair = BonePair(rep.femur, rep.pelvis, tm)
         min_gap = check_bone_overlap(pair)
     else:

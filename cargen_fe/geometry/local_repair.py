@@ -55,7 +55,7 @@ from ..records import Record
 from ..surface import Surface
 from .intersect import intersecting_pairs
 
-__all__ = ["LocalRepairReport", "repair_zone"]
+__all__ = ["LocalRepairReport", "repair_zone", "zone_pairs"]
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +68,7 @@ class LocalRepairReport(Record):
     """
 
     name: str
-    zone_faces: int
+    zone_faces: int  # checked (the zone less the faces known clean)
     intersections_before: int
     intersections_after: int
     slivers_before: int
@@ -94,16 +94,19 @@ class LocalRepairReport(Record):
 
 
 class _Fans:
-    """Vertex fans and a face-centroid tree for local queries (topology never changes)."""
+    """Vertex fans and a face-centroid tree for local queries over a subset of the faces
+    (all the faces of every vertex it touches; topology never changes)."""
 
-    def __init__(self, points: np.ndarray, faces: np.ndarray) -> None:
-        flat = faces.ravel()
+    def __init__(self, points: np.ndarray, faces: np.ndarray, subset: np.ndarray) -> None:
+        sub = faces[subset]
+        flat = sub.ravel()
         order = np.argsort(flat, kind="stable")
         self.starts = np.searchsorted(flat[order], np.arange(len(points) + 1))
-        self.fid = order // 3
+        self.fid = subset[order // 3]
         self.faces = faces
-        self.tree = cKDTree(points[faces].mean(axis=1))
-        edges = points[faces] - points[faces[:, [1, 2, 0]]]
+        self.ids = subset
+        self.tree = cKDTree(points[sub].mean(axis=1))
+        edges = points[sub] - points[sub[:, [1, 2, 0]]]
         self.reach = 2.0 * float(np.linalg.norm(edges, axis=2).max())
 
     def fan(self, v: int) -> np.ndarray:
@@ -115,12 +118,48 @@ class _Fans:
 
     def near(self, x: np.ndarray, radius: float) -> np.ndarray:
         """Faces whose centroid lies within ``radius`` + twice the longest edge of ``x``."""
-        return np.asarray(self.tree.query_ball_point(x, radius + self.reach), dtype=np.int64)
+        hits = self.tree.query_ball_point(x, radius + self.reach)
+        return self.ids[np.asarray(hits, dtype=np.int64)]
+
+
+def _around(points: np.ndarray, faces: np.ndarray, seeds: np.ndarray, radius: float
+            ) -> np.ndarray:
+    """(k,) int: the faces with a vertex within ``radius`` of a vertex of the ``seeds`` faces,
+    and every other face of those vertices (complete fans)."""
+    tree = cKDTree(points[np.unique(faces[seeds])])
+    d, _ = tree.query(points, distance_upper_bound=radius)
+    near = np.isfinite(d)
+    return np.flatnonzero(near[faces].any(axis=1))
 
 
 def _normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
     p = points[tris]
     return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def zone_pairs(points: np.ndarray, faces: np.ndarray, zone: np.ndarray) -> np.ndarray:
+    """(k, 2) int: intersecting face pairs (contacts beyond a shared vertex or edge
+    included) that involve a face of ``zone``, sorted rows.
+
+    The same pairs as ``intersecting_pairs(..., exclude_shared=False, only=zone)``, found by
+    testing the whole of the faces whose boxes overlap the zone's box (a self test over a
+    subset pairs its faces faster than ball queries around each zone face do).
+    """
+    zone = np.unique(np.asarray(zone, dtype=np.int64))
+    if len(zone) < 2000:
+        pr = intersecting_pairs(points, faces, exclude_shared=False, only=zone)
+        return pr if len(pr) else pr.reshape(0, 2)
+    tri = points[faces]
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    zlo, zhi = lo[zone].min(axis=0), hi[zone].max(axis=0)
+    near = np.flatnonzero(np.all((hi >= zlo) & (lo <= zhi), axis=1))
+    pr = intersecting_pairs(points, faces[near], exclude_shared=False)
+    if not len(pr):
+        return pr.reshape(0, 2)
+    pr = near[pr]
+    in_zone = np.zeros(len(faces), dtype=bool)
+    in_zone[zone] = True
+    return np.sort(pr[in_zone[pr].any(axis=1)], axis=1)
 
 
 def _pairs_with(points: np.ndarray, faces: np.ndarray, local: np.ndarray,
@@ -175,7 +214,8 @@ def _relax_groups(points: np.ndarray, faces: np.ndarray, pairs: np.ndarray,
 
 
 def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float = 10.0,
-                max_move: float = 3.0, max_rounds: int = 8, name: str | None = None
+                max_move: float = 3.0, max_rounds: int = 8,
+                known_clean: np.ndarray | None = None, name: str | None = None
                 ) -> tuple[Surface, LocalRepairReport]:
     """Remove self-intersections, folds and sliver triangles in a zone by moving vertices.
 
@@ -193,6 +233,10 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
         one (a sheet through the bone), and is refused.
     max_rounds : int
         Rounds over the remaining defects.
+    known_clean : (m,) bool, optional
+        Faces already known to be free of intersections with each other (the zone of an
+        earlier call on this surface): only the other zone faces are checked, and their
+        pairs with any face.
     name : str, optional
         Used in messages (default ``surface.name``).
 
@@ -212,26 +256,47 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
     faces = surface.faces
     zone = np.unique(np.asarray(zone_faces, dtype=np.int64))
     pts = surface.points.copy()
+    clean = (np.zeros(surface.n_faces, dtype=bool) if known_clean is None
+             else np.asarray(known_clean, dtype=bool))
+    check = zone[~clean[zone]]
+
     in_zone = np.zeros(surface.n_faces, dtype=bool)
     in_zone[zone] = True
+    min_angle = np.full(surface.n_faces, 180.0)
+    if len(check):
+        min_angle[check] = triangle_angles(pts, faces[check]).min(axis=1)
+
+    def moved_faces() -> np.ndarray:
+        mv = np.any(pts != surface.points, axis=1)
+        if not mv.any():
+            return np.zeros(0, dtype=np.int64)
+        return np.flatnonzero(mv[faces].any(axis=1))
 
     def find_pairs() -> np.ndarray:
-        if not len(zone):
+        ids = np.union1d(check, moved_faces())
+        if not len(ids):
             return np.zeros((0, 2), dtype=np.int64)
-        pr = intersecting_pairs(pts, faces, exclude_shared=False, only=zone)
-        return pr[in_zone[pr].any(axis=1)] if len(pr) else pr.reshape(0, 2)
+        return zone_pairs(pts, faces, ids)
 
     def find_slivers() -> tuple[np.ndarray, float]:
-        if not len(zone):
-            return zone, 180.0
-        ang = triangle_angles(pts, faces[zone]).min(axis=1)
-        return zone[ang < sliver_angle], float(ang.min())
+        mf = moved_faces()
+        mf = mf[in_zone[mf]]
+        if len(mf):
+            min_angle[mf] = triangle_angles(pts, faces[mf]).min(axis=1)
+        ids = np.union1d(check, mf)
+        if not len(ids):
+            return ids, 180.0
+        return ids[min_angle[ids] < sliver_angle], float(min_angle[ids].min())
 
     pairs0 = find_pairs()
     slivers0, min0 = find_slivers()
     if not len(pairs0) and not len(slivers0):
-        return surface, LocalRepairReport(label, len(zone), 0, 0, 0, 0, min0, min0, 0, 0.0, 0.0)
-    fans = _Fans(pts, faces)
+        return surface, LocalRepairReport(label, len(check), 0, 0, 0, 0, min0, min0, 0, 0.0,
+                                          0.0)
+    seeds = np.unique(np.concatenate([pairs0.ravel(), slivers0]))
+    local_edge = float(np.linalg.norm(pts[faces[seeds]] - pts[faces[seeds][:, [1, 2, 0]]],
+                                      axis=2).max())
+    fans = _Fans(pts, faces, _around(pts, faces, seeds, 2 * max_move + 4 * local_edge))
     places = [_place(pts, faces, c) for c in _clusters(pairs0, faces)[:5]]
 
     def fan_state(v: int, local: np.ndarray, ref: np.ndarray) -> tuple[bool, float]:
@@ -345,7 +410,7 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
     slivers, min1 = find_slivers()
     disp = np.linalg.norm(pts - surface.points, axis=1)
     mv = disp > 0
-    rep = LocalRepairReport(label, len(zone), len(pairs0), 0, len(slivers0), len(slivers),
+    rep = LocalRepairReport(label, len(check), len(pairs0), 0, len(slivers0), len(slivers),
                             min0, min1, int(mv.sum()), float(disp.max()),
                             float(disp[mv].mean()) if mv.any() else 0.0, places)
     log.info("repair: %s", rep.summary())
