@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import CartilageError, InputError
 from ..geometry.distance import within_reach
+from ..geometry.exact import confirm_pairs
 from ..geometry.intersect import intersecting_pairs
 from ..surface import Surface
 from .bone_repair import JointRepair, repair_joint_bones
@@ -164,7 +165,8 @@ def check_closed_surface(c: Cartilage, *, base_checked: bool = False) -> None:
     """Exact test that a closed cartilage surface does not intersect itself.
 
     Uses the orientation-determinant tests of :mod:`cargen_fe.geometry.intersect`, with
-    contacts beyond a shared vertex or edge (folds) included. With ``base_checked`` (the
+    contacts beyond a shared vertex or edge (folds) included, and confirms what they flag in
+    exact rational arithmetic (:mod:`cargen_fe.geometry.exact`). With ``base_checked`` (the
     bone under the footprint is known to be free of intersections) only pairs involving an
     articulating or rim-wall face are tested.
 
@@ -176,6 +178,8 @@ def check_closed_surface(c: Cartilage, *, base_checked: bool = False) -> None:
     s = c.closed_surface
     only = np.arange(len(c.faces), s.n_faces) if base_checked else None
     pairs = intersecting_pairs(s.points, s.faces, exclude_shared=False, only=only)
+    if len(pairs):  # the float test's verdicts, confirmed in exact arithmetic
+        pairs = pairs[confirm_pairs(s.points, s.faces, pairs)]
     if len(pairs):
         where = np.round(s.points[s.faces[pairs[0]]].reshape(-1, 3).mean(axis=0), 1)
         raise CartilageError(

@@ -8,12 +8,14 @@ simply *the* bone from then on.
 
 1. **Self-intersections and folds** (face pairs found by
    :func:`~cargen_fe.geometry.intersect.intersecting_pairs`, contacts beyond a shared
-   vertex or edge included): the vertex in the most intersecting pairs moves toward the
-   centroid of its neighbours by the smallest fraction (bisection) that leaves its fan free
-   of intersections and flipped faces, with no angle below ``sliver_angle`` where the full
-   move allows that; repeated while pairs remain. Defects a single vertex cannot undo (a
-   crossing sheet) are relaxed as a group: the vertices of the remaining faces and a growing
-   ring around them move to their neighbours' centroid, the rest fixed, until no pair is left.
+   vertex or edge included, each confirmed in exact arithmetic by
+   :func:`~cargen_fe.geometry.exact.confirm_pairs`): the vertex in the most intersecting
+   pairs moves toward the centroid of its neighbours by the smallest fraction (bisection)
+   that leaves its fan free of intersections and flipped faces, with no angle below
+   ``sliver_angle`` where the full move allows that; repeated while pairs remain. Defects a
+   single vertex cannot undo (a crossing sheet) are relaxed as a group: the vertices of the
+   remaining faces and a growing ring around them move to their neighbours' centroid, the
+   rest fixed, until no pair is left.
 2. **Slivers** (smallest angle below ``sliver_angle``): the obtuse vertex of a cap, or one
    end of the short edge of a needle, moves tangentially toward its neighbours' centroid by
    the smallest fraction that lifts its fan above the threshold (or as far as that improves
@@ -53,6 +55,7 @@ from ..cleaning import triangle_angles
 from ..errors import GeometryError
 from ..records import Record
 from ..surface import Surface
+from .exact import confirm_pairs
 from .intersect import intersecting_pairs
 
 __all__ = ["LocalRepairReport", "repair_zone", "zone_pairs"]
@@ -276,7 +279,10 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
         ids = np.union1d(check, moved_faces())
         if not len(ids):
             return np.zeros((0, 2), dtype=np.int64)
-        return zone_pairs(pts, faces, ids)
+        pr = zone_pairs(pts, faces, ids)
+        # the float test also flags exactly coplanar neighbours (a subdivided mesh): keep the
+        # pairs that exact arithmetic confirms
+        return pr[confirm_pairs(pts, faces, pr)] if len(pr) else pr
 
     def find_slivers() -> tuple[np.ndarray, float]:
         mf = moved_faces()
