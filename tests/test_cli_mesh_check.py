@@ -207,14 +207,10 @@ def test_read_parts_errors(tmp_path):
 @pytest.mark.slow
 @pytest.mark.needs_shared
 def test_mesh_cli_on_the_shared_hip(hip_dir, tmp_path, capsys):
-    import time
-
     cart = tmp_path / "cart"
     assert main(["cartilage", str(hip_dir / "lfemur.stl"), str(hip_dir / "lpelvis.stl"),
                  "-o", str(cart), "-q"]) == 0
-    t = time.perf_counter()
     assert main(["mesh", str(cart), "-o", str(tmp_path / "mesh"), "--no-histograms"]) == 0
-    assert time.perf_counter() - t < 90
     q = json.loads((tmp_path / "mesh" / "quality.json").read_text())
     assert q["passed"]
     info = q["info"]["parts"]

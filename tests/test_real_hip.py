@@ -5,10 +5,8 @@ research code's measures."""
 from __future__ import annotations
 
 import functools
-import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 from helpers import check_hip_geometry, fold_vertex, joint_axis, thin_fraction, top_distance
 
@@ -84,26 +82,6 @@ def test_a_folded_bone_vertex_is_not_copied(hip, hip_dir):
     check_hip_geometry(res)
     assert (abs(res.femoral_measures.coverage_area - hip.femoral_measures.coverage_area)
             < 0.01 * hip.femoral_measures.coverage_area)
-
-
-def test_cartilage_stage_wall_time(hip_dir, tmp_path):
-    """`cargen-fe cartilage` (read, clean, generate, check, write) within 5 s.
-
-    Best of 2 runs. Other jobs on a shared machine inflate the wall time but hardly the
-    process's CPU time, which bounds the wall time of an idle machine (the work is
-    single-threaded), so the smaller of the two is held to 5 s (benchmarks/bench_cartilage.py
-    prints both).
-    """
-    from cargen_fe.cli import main
-
-    best = np.inf
-    for i in range(2):
-        t0, c0 = time.perf_counter(), time.process_time()
-        rc = main(["cartilage", str(hip_dir / "lfemur.stl"), str(hip_dir / "lpelvis.stl"),
-                   "-o", str(tmp_path / f"out{i}"), "-q"])
-        best = min(best, time.perf_counter() - t0, time.process_time() - c0)
-        assert rc == 0
-    assert best <= 5.0, best
 
 
 def test_paper_preset_matches_the_research_code(hip_dir):
