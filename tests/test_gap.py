@@ -211,6 +211,31 @@ def test_cli_gap_writes_the_folder_and_refuses_clearly(tmp_path, capsys):
     assert not (tmp_path / "bad" / "measures.json").exists()
 
 
+def test_cli_gap_both_sacroiliac_sides(tmp_path, capsys):
+    """LEFT RIGHT SACRUM: one layer per hemipelvis, each in a folder named after its file."""
+    from cargen_fe.cli import main
+    from cargen_fe.io import write_surface
+
+    ph = gap_phantom(2.4, gap=3.0)
+    left = write_surface(tmp_path / "l_pelvis.ply", ph.primary)
+    right = write_surface(tmp_path / "r_pelvis.ply", ph.primary)
+    sacrum = write_surface(tmp_path / "sacrum.ply", ph.secondary)
+    out = tmp_path / "si"
+    assert main(["gap", str(left), str(right), str(sacrum), "-o", str(out), "--joint",
+                 "sacroiliac", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [d["output"] for d in doc["sides"]] == [str(out / "l_pelvis"), str(out / "r_pelvis")]
+    for side in ("l_pelvis", "r_pelvis"):
+        assert (out / side / "sacroiliac_cartilage.ply").is_file()
+    assert doc["sides"][0]["area_primary"] == pytest.approx(doc["sides"][1]["area_primary"])
+    # three bones make no pubic joint; two hemipelves need two names
+    assert main(["gap", str(left), str(right), str(sacrum), "-o", str(out), "--joint",
+                 "pubic"]) == 2
+    assert "LEFT RIGHT" in capsys.readouterr().err
+    assert main(["gap", str(left), str(tmp_path / "x" / "l_pelvis.ply"), str(sacrum), "-o",
+                 str(out), "--joint", "sacroiliac"]) == 2
+
+
 def test_picture_of_the_layer(tmp_path, monkeypatch):
     from cargen_fe.cartilage.gap_picture import gap_picture
     from cargen_fe.render import image_variance

@@ -1,11 +1,15 @@
-"""``cargen-fe gap PRIMARY SECONDARY -o OUTDIR --joint sacroiliac|pubic``: the layer that
-fills a gap joint (sacroiliac joint, pubic symphysis)."""
+"""``cargen-fe gap PRIMARY [PRIMARY2] SECONDARY -o OUTDIR --joint sacroiliac|pubic``: the
+layer that fills a gap joint (sacroiliac joint, pubic symphysis).
+
+With two hemipelves before the sacrum (sacroiliac), both sides are made, each in its own
+subfolder of OUTDIR named after its hemipelvis file (``OUTDIR/<stem>/``)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from ..errors import InputError
 from ._common import add_output_flags, add_units_flag, emit, gap_params_from_args, say
 
 HELP = "generate the layer filling a gap joint (sacroiliac joint or pubic symphysis)"
@@ -16,9 +20,10 @@ DESCRIPTION = (
     "bottom and top (PLY), the exact arrays (gap.npz), the parameters used (params.toml) and "
     "the measures and checks (measures.json). Mesh it with 'cargen-fe mesh OUTDIR -o "
     "MESH_DIR'.")
-#: The positional bones and what they are for each joint.
-BONES = {"primary": "primary bone: the hemipelvis (sacroiliac) or the left hemipelvis (pubic)",
-         "secondary": "secondary bone: the sacrum (sacroiliac) or the right hemipelvis (pubic)"}
+BONES_HELP = ("the bones: PRIMARY SECONDARY, where the primary is the hemipelvis "
+              "(sacroiliac) or the left hemipelvis (pubic) and the secondary the sacrum "
+              "(sacroiliac) or the right hemipelvis (pubic); for the sacroiliac joints of both "
+              "sides give both hemipelves before the sacrum: LEFT RIGHT SACRUM")
 
 
 #: The options: flags and argparse keywords.
@@ -40,8 +45,7 @@ OPTIONS: list[tuple[tuple[str, ...], dict]] = [
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser("gap", help=HELP, description=DESCRIPTION)
-    for name, text in BONES.items():
-        p.add_argument(name, type=Path, help=text)
+    p.add_argument("bones", type=Path, nargs="+", metavar="BONE", help=BONES_HELP)
     for flags, kwargs in OPTIONS:
         p.add_argument(*flags, **kwargs)
     add_units_flag(p)
@@ -55,18 +59,39 @@ def run(args: argparse.Namespace) -> int:
 
     # a bare KEY=VALUE is a key of the chosen joint
     args.set = [s if "." in s.split("=", 1)[0] else f"{args.joint}.{s}" for s in args.set]
+    sides = _sides(args)
     opt = GapOptions(args.joint, gap_params_from_args(args), args.units, args.picture)
-    out = gap_stage(args.primary, args.secondary, args.output, opt,
-                    progress=lambda s: say(args, s))
-    summary = {"output": str(args.output), "files": [str(p) for p in out.written],
-               **out.summary}
-    ch = out.value.checks
-    text = (out.value.measures.table() + "\n"
+    summaries, texts = [], []
+    for primary, secondary, outdir in sides:
+        out = gap_stage(primary, secondary, outdir, opt, progress=lambda s: say(args, s))
+        summaries.append({"output": str(outdir), "files": [str(p) for p in out.written],
+                          **out.summary})
+        ch = out.value.checks
+        texts.append(
+            (f"{primary.name} - {secondary.name}:\n" if len(sides) > 1 else "")
+            + out.value.measures.table() + "\n"
             f"checks: closed, manifold, {ch.self_intersections} self-intersections, "
             f"{ch.primary_crossings} + {ch.secondary_crossings} bone crossings, top on the "
-            f"secondary within {ch.top_distance_max:.1e} mm; top faces dip into the secondary "
-            f"by at most {ch.top_sag_max:.3f} mm (mean {ch.top_sag_mean:.4f}: chord sag of its "
-            f"faceted surface); wall angles >= {ch.wall_min_angle:.1f} deg\n"
-            f"wrote {len(out.written)} files to {args.output}/")
-    emit(args, summary, text)
+            f"secondary within {ch.top_distance_max:.1e} mm; top faces dip into the "
+            f"secondary by at most {ch.top_sag_max:.3f} mm (mean {ch.top_sag_mean:.4f}: "
+            f"chord sag of its faceted surface); wall angles >= {ch.wall_min_angle:.1f} deg\n"
+            f"wrote {len(out.written)} files to {outdir}/")
+    emit(args, summaries[0] if len(sides) == 1 else {"sides": summaries}, "\n\n".join(texts))
     return 0
+
+
+def _sides(args: argparse.Namespace) -> list[tuple[Path, Path, Path]]:
+    """(primary, secondary, output folder) of each layer the bones given ask for."""
+    bones: list[Path] = args.bones
+    if len(bones) == 2:
+        return [(bones[0], bones[1], args.output)]
+    if len(bones) == 3 and args.joint == "sacroiliac":
+        left, right, sacrum = bones
+        if left.stem == right.stem:
+            raise InputError(f"{left} and {right}: the two hemipelves need different file "
+                             "names (each side's folder is named after its file)")
+        return [(left, sacrum, args.output / left.stem),
+                (right, sacrum, args.output / right.stem)]
+    want = ("PRIMARY SECONDARY, or LEFT RIGHT SACRUM for both sacroiliac joints"
+            if args.joint == "sacroiliac" else "LEFT RIGHT (the two hemipelves)")
+    raise InputError(f"gap --joint {args.joint}: got {len(bones)} bone files; give {want}")
