@@ -26,6 +26,7 @@ from .cartilage.measures import CartilageMeasures
 from .cartilage.model import Cartilage
 from .cartilage.params import (
     AcetabularParams,
+    BoneMeshParams,
     FemoralParams,
     HipParams,
     InterfaceParams,
@@ -57,6 +58,7 @@ from .febio.validate import validate_feb
 from .febio.writer import FebWriteResult, write_feb
 from .febio.xplt import PlotFile, read_xplt
 from .io import read_surface, write_surface
+from .meshing.adapt import AdaptReport, adapt_bones
 from .meshing.gap import gap_layer_part, mesh_gap, mesh_hip_with_sacrum
 from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
 from .meshing.quality import QualityReport, QualityThresholds, quality_report
@@ -85,15 +87,15 @@ __all__ = [
     # values between the stages
     "Surface", "Part", "HIP_PARTS", "Cartilage", "HipCartilage", "CartilageMeasures", "HipMesh",
     "Scenario", "PlotFile", "ResultsSummary", "StageOutput", "FebWriteResult", "RunResult",
-    "QualityReport", "PipelineResult", "JointSpace", "JointRepair",
+    "QualityReport", "PipelineResult", "JointSpace", "JointRepair", "AdaptReport",
     # settings
     "HipParams", "FemoralParams", "AcetabularParams", "ThicknessParams", "JointParams",
-    "RepairParams", "InterfaceParams", "HipMeshOptions",
+    "RepairParams", "InterfaceParams", "BoneMeshParams", "HipMeshOptions",
     "QualityThresholds", "CartilageOptions", "SolveOptions", "PipelineOptions", "override",
     "load_params", "load_scenario",
     # functions
     "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
-    "generate_hip_cartilage", "repair_joint_bones", "mesh_hip", "quality_report", "write_feb",
+    "adapt_bones", "generate_hip_cartilage", "repair_joint_bones", "mesh_hip", "quality_report", "write_feb",
     "validate_feb", "read_feb_parts", "run_febio", "read_xplt", "load_results",
     "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
     "run_pipeline",

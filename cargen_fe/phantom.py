@@ -139,7 +139,8 @@ def hip_phantom(edge_length: float = 1.5, *, head_radius: float = 24.0, gap: flo
                 fovea_depth: float = 5.0, fossa_angle: float = np.radians(28.0),
                 fossa_depth: float = 4.0, rim_angle: float = np.radians(92.0),
                 neck_radius: float = 13.0, shaft_radius: float = 16.0, shaft_end: float = 80.0,
-                pelvis_outer_radius: float = 46.0) -> HipPhantom:
+                pelvis_outer_radius: float = 46.0,
+                collar: tuple[float, float, float] | None = None) -> HipPhantom:
     """Build the synthetic hip.
 
     Parameters
@@ -158,6 +159,11 @@ def hip_phantom(edge_length: float = 1.5, *, head_radius: float = 24.0, gap: flo
         Angular radius (rad) and extra depth (mm) of the acetabular fossa.
     rim_angle : float
         Polar angle (rad) of the acetabular rim.
+
+    collar : (z, radius, thickness), optional
+        A thin flange around the femoral shaft at height ``z`` reaching out to ``radius``
+        (mm), ``thickness`` mm thick: a thin wall, like an iliac wing (for tests of the
+        bone mesher).
 
     Returns
     -------
@@ -186,6 +192,15 @@ def hip_phantom(edge_length: float = 1.5, *, head_radius: float = 24.0, gap: flo
     flare = _hermite(np.array([neck_radius, z_flare]), np.array([0.0, -10.0]),
                      np.array([shaft_radius, z_flare - 10.0]), np.array([0.0, -10.0]))
     shaft = np.array([[shaft_radius, z_flare - 10.0], [shaft_radius, -shaft_end]])
+    if collar is not None:
+        zc, rc, tc = collar
+        top, bot = zc + tc / 2, zc - tc / 2
+        a = np.linspace(0.5 * np.pi, -0.5 * np.pi, 9)
+        tip = np.c_[rc - tc / 2 + tc / 2 * np.cos(a), zc + tc / 2 * np.sin(a)]
+        shaft = np.vstack([[[shaft_radius, z_flare - 10.0], [shaft_radius, top + 1.0],
+                            [shaft_radius + 1.0, top]], tip,
+                           [[shaft_radius + 1.0, bot], [shaft_radius, bot - 1.0],
+                            [shaft_radius, -shaft_end]]])
     cap = np.array([[shaft_radius, -shaft_end], [0.0, -shaft_end]])
     femur_prof = np.vstack([head, fillet[1:], neck[1:], flare[1:], shaft[1:], cap[1:]])
     femur = revolve(femur_prof, edge_length, "phantom femur")

@@ -56,6 +56,7 @@ from .febio.scenario import Scenario, write_scenario
 from .febio.validate import Problem
 from .febio.writer import FebWriteResult, write_feb
 from .io import read_surface
+from .meshing.adapt import adapt_bones
 from .meshing.gap import mesh_gap, mesh_hip_with_sacrum
 from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
 from .meshing.quality import require_quality
@@ -142,7 +143,13 @@ def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str
                     outdir: str | os.PathLike[str], options: CartilageOptions | None = None,
                     *, progress: Progress | None = None,
                     sacrum: str | os.PathLike[str] | None = None) -> StageOutput[HipCartilage]:
-    """Read and clean the bones, generate both cartilages, write the cartilage folder.
+    """Read and clean the bones, adapt them to their joints (``params.bone_mesh``, see
+    :mod:`cargen_fe.meshing.adapt`), generate both cartilages, write the cartilage folder.
+
+    The adapted bones are *the* bones from then on (written as ``femur.ply``,
+    ``pelvis.ply``); with ``bone_mesh.mode = "full"`` the cleaned bones are kept as they
+    are. With a sacrum, the sacroiliac joint counts as a joint of the pelvis too, and the
+    sacrum is adapted to it.
 
     Parameters
     ----------
@@ -168,27 +175,45 @@ def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str
     say = progress or _quiet
     femur, pelvis, outdir = Path(femur), Path(pelvis), Path(outdir)
     (fem, rep_f), (pel, rep_p), t_read = _read_bones(femur, pelvis, opt.units, say)
-    say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s); "
-        "generating cartilage ...")
+    say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s)")
+    sac = rep_s = None
+    if sacrum is not None:
+        sacrum = Path(sacrum)
+        say(f"reading {sacrum} ...")
+        t0 = time.perf_counter()
+        sac, rep_s = read_surface(sacrum, opt.units)
+        t_read += time.perf_counter() - t0
+    bm = opt.params.bone_mesh
+    adapted: dict[str, Any] = {"mode": bm.mode}
+    t_adapt = 0.0
+    if bm.mode == "graded":
+        say(f"adapting the bones: {bm.joint_size:g} mm in the joint, up to {bm.far_size:g} mm "
+            "away from it ...")
+        t1 = time.perf_counter()
+        ab = adapt_bones(fem, pel, bm, sacrum=sac, progress=say)
+        fem, pel, sac = ab.femur, ab.pelvis, ab.sacrum
+        t_adapt = time.perf_counter() - t1
+        adapted.update({k: r.to_dict() for k, r in ab.reports.items()})
+    say("generating cartilage ...")
     hip = generate_hip_cartilage(fem, pel, opt.params)
     hip.timings["read and clean"] = t_read
+    if t_adapt:
+        hip.timings["adapt bones"] = t_adapt
     written = write_cartilage_dir(outdir, hip, extra={
         "inputs": {"femur": str(femur), "pelvis": str(pelvis)},
-        "cleaning": {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()}})
+        "cleaning": {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()},
+        "bone_mesh": adapted})
     if opt.picture:
         from .cartilage.picture import cartilage_picture
 
         written.append(cartilage_picture(hip, outdir / "cartilage.png"))
-    summary = hip.measures_dict()
+    summary = {**hip.measures_dict(), "bone_mesh": adapted}
     stale = outdir / SACROILIAC_DIR
     if sacrum is None and (stale / "gap.npz").exists():
         shutil.rmtree(stale)  # an earlier run's layer: meshing would pick it up
-    if sacrum is not None:
-        sacrum = Path(sacrum)
-        say(f"reading {sacrum}; generating the sacroiliac layer ...")
-        t0 = time.perf_counter()
-        sac, rep_s = read_surface(sacrum, opt.units)
-        si = _gap_layer(pel, sac, "sacroiliac", opt.gap_params, time.perf_counter() - t0)
+    if sacrum is not None and sac is not None and rep_s is not None:
+        say("generating the sacroiliac layer ...")
+        si = _gap_layer(pel, sac, "sacroiliac", opt.gap_params)
         written += write_gap_dir(outdir / SACROILIAC_DIR, si.layer, opt.gap_params,
                                  si.measures, si.checks, extra={
                                      "inputs": {"primary": str(pelvis), "secondary": str(sacrum)},

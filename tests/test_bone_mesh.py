@@ -244,3 +244,51 @@ def test_shared_hip_bone(shared_bones, which):
     assert part.n_cells < 400_000
     assert part.node_sets["fixed" if which == "femur" else "load"].size > 50
     assert dt < 60, f"{dt:.1f} s"
+
+
+# ----------------------------------------------------------------------------- defect bones
+def _defects():
+    from defect_bones import collared, crossing_sheets, fold, needles_and_caps, twisted_patch
+
+    s = collared(2.0).femur
+    return {"thin crossing": crossing_sheets(s, [24, 0, -49], 4.0, 3.5),
+            "crossing sheets": crossing_sheets(s, [24, 0, -49], 7.0, 4.0),
+            "tangential fold": fold(s, np.array([16, 0, -70.0]), 1.8)[0],
+            "twisted patch": twisted_patch(s, [16, 0, -70]),
+            "needles and caps": needles_and_caps(s, [0, 16, -70])}
+
+
+@pytest.mark.parametrize("defect", ["thin crossing", "crossing sheets", "tangential fold",
+                                    "twisted patch", "needles and caps"])
+def test_defect_bones_mesh_and_pass_the_gate(defect):
+    """Full resolution (the bone as segmented): repair + TetGen + optimiser + retries."""
+    from defect_bones import collared_footprint
+
+    from cargen_fe.meshing.quality import failing_cells
+
+    bone = _defects()[defect]
+    fp = collared_footprint(2.0)
+    res = mesh_bone_detailed(bone, fp, "femur_bone", anatomy="femur")
+    part = res.part
+    assert len(failing_cells(part.points, part.cells, "tet4")) == 0
+    fp_nodes = part.points[part.surfaces["footprint"]]
+    assert np.array_equal(fp_nodes, bone.points[bone.faces[fp]])
+
+
+def test_retries_remove_tets_below_the_gate():
+    """The thin crossing: repaired, the two sheets nearly touch and TetGen leaves 6 tets
+    below the gate; the retry fairs the spot and passes."""
+    from defect_bones import collared_footprint
+
+    from cargen_fe.meshing.quality import failing_cells
+
+    bone = _defects()["thin crossing"]
+    fp = collared_footprint(2.0)
+    once = mesh_bone_detailed(bone, fp, "femur_bone", retries=0)
+    assert len(failing_cells(once.part.points, once.part.cells, "tet4")) > 0
+    assert once.attempts == 1
+    res = mesh_bone_detailed(bone, fp, "femur_bone")
+    assert res.attempts == 2 and "retry 1 of 3" in res.notes[0]
+    assert len(failing_cells(res.part.points, res.part.cells, "tet4")) == 0
+    assert 0 < res.surface_moved < 3.0
+    assert res.summary()["attempts"] == 2

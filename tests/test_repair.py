@@ -4,45 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from defect_bones import fold, needle
 from helpers import icosphere
 
 from cargen_fe.errors import MeshingError
 from cargen_fe.geometry.intersect import intersecting_pairs
 from cargen_fe.meshing.repair import repair_surface, triangle_min_angles
 from cargen_fe.surface import Surface
-
-
-def fold(s: Surface, near: np.ndarray, factor: float = 1.6) -> tuple[Surface, int]:
-    """Drag the vertex nearest ``near`` past one of its neighbours (its fan folds over)."""
-    p = s.points.copy()
-    v = int(np.argmin(np.linalg.norm(p - near, axis=1)))
-    nbr = np.unique(s.faces[np.any(s.faces == v, axis=1)])
-    w = int([x for x in nbr if x != v][0])
-    p[v] = p[v] + factor * (p[w] - p[v])
-    return Surface(p, s.faces, "folded"), v
-
-
-def needle(s: Surface, near: np.ndarray, t: float = 0.01) -> Surface:
-    """Split the edge nearest ``near`` at 1 % of its length: two needle triangles."""
-    f = s.faces
-    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    mid = s.points[e].mean(axis=1)
-    a, b = e[int(np.argmin(np.linalg.norm(mid - near, axis=1)))]
-    x = len(s.points)
-    p = np.vstack([s.points, s.points[a] + t * (s.points[b] - s.points[a])])
-    new = []
-    for tri in f.tolist():
-        if a in tri and b in tri:
-            i = tri.index(a)
-            # rotate to (a, ., .) keeping orientation, then split the edge a-b
-            r = tri[i:] + tri[:i]
-            if r[1] == b:
-                new += [[a, x, r[2]], [x, b, r[2]]]
-            else:
-                new += [[a, r[1], x], [x, r[1], b]]
-        else:
-            new.append(tri)
-    return Surface(p, np.array(new), "needles")
 
 
 def top_cap(s: Surface, z: float = 10.0) -> np.ndarray:
@@ -133,3 +101,37 @@ def test_shared_bones_repair(hip_dir, bone):
     assert r.max_displacement < 1.0
     assert np.array_equal(res.surface.points[res.surface.faces[res.protected]],
                           s.points[s.faces[fp]])
+
+
+def test_crossing_sheets_escalate_to_fairing_and_keep_the_guard():
+    """Sheets that cross (a dent pushed through a thin wall): the smoothing rounds give up,
+    the fairing of a growing region separates them; the guard stays bit for bit."""
+    from defect_bones import collared, collared_footprint, crossing_sheets
+
+    fp = collared_footprint(2.0)
+    s = crossing_sheets(collared(2.0).femur, [24, 0, -49], 7.0, 4.0)
+    assert len(intersecting_pairs(s.points, s.faces, exclude_shared=False)) > 20
+    with pytest.raises(MeshingError, match="remain after"):
+        repair_surface(s, fp, fair_rounds=0)  # what the repair did before issue 13
+    res = repair_surface(s, fp, verify=True)
+    r, out = res.report, res.surface
+    assert r.intersections_after == 0 and r.fairing_rounds >= 1 and r.faired_vertices > 0
+    assert len(intersecting_pairs(out.points, out.faces, exclude_shared=False)) == 0
+    assert np.array_equal(out.points[out.faces[res.protected]], s.points[s.faces[fp]])
+    assert r.max_displacement < 7.0  # the dent was 4 mm deep
+    far = np.linalg.norm(s.points - [24.0, 0, -49], axis=1) > 25
+    assert np.array_equal(out.points[res.vertex_map[far]], s.points[far])
+
+
+def test_fair_vertices_flattens_a_spike_and_nothing_else():
+    s0 = icosphere(20.0, 4)
+    v = int(np.argmax(s0.points[:, 0]))
+    p = s0.points.copy()
+    p[v] *= 1.15  # a 3 mm spike
+    s = Surface(p, s0.faces)
+    res = repair_surface(s, None, fair_vertices=np.array([v]), fair_rings=1)
+    out = res.surface
+    assert abs(np.linalg.norm(out.points[res.vertex_map[v]]) - 20.0) < 0.5
+    assert res.report.faired_vertices > 1
+    far = np.linalg.norm(s.points - s.points[v], axis=1) > 8
+    assert np.array_equal(out.points[res.vertex_map[far]], s.points[far])

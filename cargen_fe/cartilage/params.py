@@ -30,16 +30,19 @@ from ..config import load_toml_overrides, override, to_toml
 from ..errors import InputError
 
 __all__ = ["FemoralParams", "AcetabularParams", "ThicknessParams", "JointParams",
-           "RepairParams", "InterfaceParams", "HipParams", "load_params", "params_to_toml",
-           "SECTIONS", "PRESETS", "THICKNESS_MODELS"]
+           "RepairParams", "InterfaceParams", "BoneMeshParams", "HipParams", "load_params",
+           "params_to_toml", "SECTIONS", "PRESETS", "THICKNESS_MODELS", "BONE_MESH_MODES"]
 
 #: Thickness models (see :mod:`cargen_fe.cartilage.thickness`).
 THICKNESS_MODELS = ("taper", "paper")
+#: ``bone_mesh.mode`` values: adapt the bones to a size field, or keep the segmentation's.
+BONE_MESH_MODES = ("graded", "full")
 
 _POSITIVE = {"delta", "curvature_radius", "thickness_factor", "growth_limit", "reach",
-             "bandwidth", "max_gap", "target_gap", "max_move"}
+             "bandwidth", "max_gap", "target_gap", "max_move", "joint_size", "far_size",
+             "growth", "tolerance"}
 _NON_NEGATIVE = {"trim_width", "extrusion_trim_width", "rim_thickness", "clearance",
-                 "contact_tolerance", "rim_width", "touch_gap", "rings"}
+                 "contact_tolerance", "rim_width", "touch_gap", "rings", "joint_distance"}
 _ANGLES = {"facing_angle", "sliver_angle"}
 _FRACTIONS = {"valley_fraction", "max_touch_fraction"}
 
@@ -70,6 +73,8 @@ def _check(obj: Any) -> None:
             raise InputError(f"{where} must be one of {', '.join(THICKNESS_MODELS)}, got {v!r}")
         if f.name == "max_iterations" and v < 1:
             raise InputError(f"{where} must be at least 1, got {v}")
+        if f.name == "mode" and v not in BONE_MESH_MODES:
+            raise InputError(f"{where} must be {' or '.join(BONE_MESH_MODES)}, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -295,6 +300,54 @@ DERIVED = {
 
 
 @dataclass(frozen=True)
+class BoneMeshParams(_Section):
+    """How the bones are meshed: adapted to a size field once, before the cartilage is made
+    (:mod:`cargen_fe.meshing.adapt`), or kept at the segmentation's resolution.
+
+    Attributes
+    ----------
+    mode : {"graded", "full"}
+        ``graded`` (default): each cleaned bone is remeshed to ``joint_size`` near the other
+        bone, growing to ``far_size`` away from it; the cartilage, its footprint and the
+        volumetric mesh are all made on the adapted bone. ``full``: the cleaned bone as
+        segmented (every triangle of the segmentation is kept, as before issue 13).
+    joint_size : float
+        Edge length (mm) in the joint: the bone within ``joint_distance`` of the closest
+        approach of the two bones. The cartilage's wedges follow these triangles.
+    far_size : float
+        Largest edge length (mm), far from the joint.
+    joint_distance : float
+        The joint reaches this far (mm) beyond the bones' closest approach: the bone whose
+        distance to the other bone is at most (minimum distance + ``joint_distance``).
+    growth : float
+        Beyond the joint the edge length grows by this many mm per mm of distance to the
+        other bone, up to ``far_size``.
+    tolerance : float
+        Target largest distance (mm) between the adapted and the segmented bone: the size
+        is also limited by curvature (chord error ``tolerance / 2``) and by the local wall
+        thickness, and refined where the adapted bone strays farther. Sharp creases (a
+        distal cut) can stay up to about a millimetre off; the distances are reported.
+    """
+
+    SECTION: ClassVar[str] = "bone_mesh"
+
+    mode: str = "graded"
+    # the size field (mm)
+    joint_size: float = 1.2
+    far_size: float = 6.0
+    joint_distance: float = 3.5
+    growth: float = 0.2
+    # faithfulness to the segmented bone (mm)
+    tolerance: float = 0.5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.far_size < self.joint_size:
+            raise InputError(f"parameter {self.SECTION}.far_size ({self.far_size}) must be at "
+                             f"least joint_size ({self.joint_size})")
+
+
+@dataclass(frozen=True)
 class HipParams:
     """All parameters of hip cartilage generation (change them with
     :func:`cargen_fe.config.override`, e.g. ``override(HipParams(), {"femoral.delta": 4.5})``)."""
@@ -305,6 +358,7 @@ class HipParams:
     joint: JointParams = field(default_factory=JointParams)
     repair: RepairParams = field(default_factory=RepairParams)
     interface: InterfaceParams = field(default_factory=InterfaceParams)
+    bone_mesh: BoneMeshParams = field(default_factory=BoneMeshParams)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         return {f.name: asdict(getattr(self, f.name)) for f in fields(self)}

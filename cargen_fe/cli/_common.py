@@ -16,8 +16,9 @@ from ..config import load_toml_overrides, override, parse_assignment, sections
 from ..errors import InputError
 from ..febio.scenario import Scenario, load_scenario
 
-__all__ = ["add_output_flags", "add_param_flags", "add_units_flag", "add_scenario_flags",
-           "params_from_args", "scenario_from_args", "gap_params_from_args", "emit", "say"]
+__all__ = ["add_output_flags", "add_param_flags", "add_units_flag", "add_bone_mesh_flag",
+           "add_scenario_flags", "params_from_args", "scenario_from_args", "gap_params_from_args",
+           "emit", "say"]
 
 #: Scenario tables a ``--set`` may name (``load.displacement=0.5``).
 SCENARIO_SECTIONS = tuple(sections(Scenario()))
@@ -55,6 +56,16 @@ def add_units_flag(p: argparse.ArgumentParser) -> None:
                         "warning when a bone is smaller than 1 unit across)")
 
 
+def add_bone_mesh_flag(p: argparse.ArgumentParser) -> None:
+    """``--bone-mesh graded|full`` (sets ``bone_mesh.mode``)."""
+    p.add_argument("--bone-mesh", choices=["graded", "full"], default=None,
+                   help="graded (default): adapt each bone to the joint before the cartilage "
+                        "is made (bone_mesh.joint_size mm in the joint, growing to "
+                        "bone_mesh.far_size away from it; change them with --set "
+                        "bone_mesh.joint_size=1.0); full: keep every triangle of the "
+                        "segmentation")
+
+
 def _sets(args: argparse.Namespace, allowed: tuple[str, ...]) -> dict[str, dict[str, str]]:
     """The ``--set`` values grouped by owner: ``{"params": {...}, "scenario": {...}}``."""
     out: dict[str, dict[str, str]] = {"params": {}, "scenario": {}, "gap": {}}
@@ -78,7 +89,8 @@ def _sets(args: argparse.Namespace, allowed: tuple[str, ...]) -> dict[str, dict[
 
 def params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("params",)
                      ) -> HipParams:
-    """The cartilage parameters: defaults, then ``--params FILE``, then ``--set``."""
+    """The cartilage parameters: defaults, then ``--params FILE``, then ``--set``, then the
+    named flags (``--bone-mesh``, ``--joint-space``)."""
     path = getattr(args, "params", None)
     preset = path is not None and os.fspath(path) in PRESETS and not os.path.exists(path)
     if "gap" in allowed and path is not None and not preset:  # the file may hold gap tables
@@ -91,6 +103,8 @@ def params_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("para
     else:
         params = load_params(path)
     sets: dict[str, Any] = dict(_sets(args, allowed)["params"])
+    if getattr(args, "bone_mesh", None) is not None:
+        sets["bone_mesh.mode"] = args.bone_mesh
     if getattr(args, "joint_space", None) is not None:
         sets["joint.target_gap"] = args.joint_space
     return override(params, sets, what="parameter")

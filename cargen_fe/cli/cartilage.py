@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import add_output_flags, add_param_flags, emit, params_from_args, say
+from ._common import (
+    add_bone_mesh_flag,
+    add_output_flags,
+    add_param_flags,
+    emit,
+    params_from_args,
+    say,
+)
 
 HELP = "generate femoral and acetabular cartilage from femur and pelvis surfaces"
 
@@ -20,6 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR",
                    help="folder to write into (created if missing)")
     add_param_flags(p)
+    add_bone_mesh_flag(p)
     p.add_argument("--picture", action="store_true",
                    help="also render cartilage.png (bones with cartilage thickness)")
     add_output_flags(p)

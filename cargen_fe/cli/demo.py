@@ -70,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
         sacrum = _write_if_changed(inp / "phantom_sacrum.ply", sacrum_phantom(args.edge))
     args.params = None
     args.units = "mm"
+    # the phantom's resolution is the demo's joint size (a later --set overrides it)
+    args.set = [f"bone_mesh.joint_size={args.edge:g}",
+                f"bone_mesh.far_size={max(6.0, args.edge):g}", *args.set]
     try:
         find_febio(args.febio)
         have_febio = True

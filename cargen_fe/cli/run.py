@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ._common import (
+    add_bone_mesh_flag,
     add_output_flags,
     add_param_flags,
     add_scenario_flags,
@@ -22,6 +23,7 @@ BOTH = ("params", "scenario", "gap")
 
 def add_pipeline_flags(p: argparse.ArgumentParser) -> None:
     add_scenario_flags(p)
+    add_bone_mesh_flag(p)
     p.add_argument("--backend", choices=["tetgen", "ftetwild"], default="tetgen",
                    help="bone mesher (default tetgen: fast, keeps the bone surface exactly)")
     p.add_argument("--layers", type=int, default=3,

@@ -15,6 +15,14 @@ slivers, sharp creases, tiny edges, all outside the footprint) -> TetGen ``-pq1.
 in a child process -> :func:`~cargen_fe.meshing.optimize.improve_tets` (slivers TetGen left)
 -> unused nodes dropped. The fTetWild path skips the repair.
 
+When tets below the quality gate remain after the optimiser, the mesher does not stop but
+retries (``retries`` times, default 3; only for a local defect: at most 50, or 0.1 % of the
+tets, up to 500, fail): the free surface around the failing tets (outside
+the guard) is flattened by harmonic fairing over 1, 2, 3 rings
+(``repair_surface(fair_vertices=...)``; near-touching sheets, dents and sharp spots are what
+leave such tets), and TetGen runs again with other switches (``q1.4/10 o/140``, then
+``q1.3/12 o/130``). A mesh that passes at once is exactly what it was without retries.
+
 Node-set choices (documented here because the FE result depends on them)
 ------------------------------------------------------------------------
 ``femur_fixed_nodes``
@@ -43,7 +51,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -54,7 +62,7 @@ from ..topology import boundary_faces, match_triangles
 from .ftetwild_backend import FtetwildOptions
 from .ftetwild_backend import tetrahedralize as ftetwild_tetrahedralize
 from .optimize import ImproveReport, improve_tets
-from .quality import QualityThresholds
+from .quality import QualityThresholds, failing_cells
 from .repair import RepairReport, repair_surface
 from .tetgen_backend import TetgenOptions
 from .tetgen_backend import tetrahedralize as tetgen_tetrahedralize
@@ -177,6 +185,8 @@ class BoneMeshResult:
     repair: RepairReport | None = None
     improve: ImproveReport | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
+    attempts: int = 1  # TetGen runs (1 + retries used)
+    surface_moved: float = 0.0  # mm, largest move of a surface vertex by repair and retries
 
     def summary(self) -> dict:
         out = {
@@ -185,7 +195,8 @@ class BoneMeshResult:
             "footprint_distance_mm": self.footprint_distance,
             "node_sets": {k: int(v.size) for k, v in self.part.node_sets.items()},
             "seconds": {k: round(v, 3) for k, v in self.seconds.items()},
-            "notes": list(self.notes),
+            "notes": list(self.notes), "attempts": self.attempts,
+            "surface_moved_mm": self.surface_moved,
         }
         if self.repair is not None:
             out["repair"] = self.repair.to_dict()
@@ -239,6 +250,70 @@ def _guard_faces(bone: Surface, fp: np.ndarray, rings: int) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
+def _retry_options(base: TetgenOptions, attempt: int) -> TetgenOptions:
+    """TetGen switches for retry ``attempt`` (1, 2, ...): other Steiner points inside."""
+    if attempt == 1:
+        return replace(base, min_ratio=min(base.min_ratio, 1.4),
+                       opt_max_dihedral=min(base.opt_max_dihedral, 140.0))
+    return replace(base, min_ratio=min(base.min_ratio, 1.3),
+                   min_dihedral=max(base.min_dihedral, 12.0),
+                   opt_max_dihedral=min(base.opt_max_dihedral, 130.0))
+
+
+def _retry_limit(n_tets: int) -> int:
+    """Most failing tets worth a retry: a local defect leaves a handful (the real hips that
+    failed had 3-9); thousands mean a gate TetGen cannot reach, which fairing would not fix."""
+    return max(50, min(500, n_tets // 1000))
+
+
+def _tetgen_until_good(surf: Surface, fp_surf: np.ndarray, guard_surf: np.ndarray | None,
+                       name: str, options: TetgenOptions, th: QualityThresholds,
+                       retries: int, timeout: float, isolate: bool,
+                       seconds: dict[str, float], notes: list[str]
+                       ) -> tuple[Surface, np.ndarray, np.ndarray, np.ndarray, ImproveReport,
+                                  int, float]:
+    """TetGen + optimiser, retried with surface fairing and other switches while tets fail
+    the gate. Returns the surface meshed, its footprint ids, nodes, tets, the optimiser's
+    report, the number of TetGen runs and the largest surface move of the retries."""
+    opts = options
+    moved = 0.0
+    attempt = 0
+    while True:
+        t1 = time.perf_counter()
+        nodes, tets = tetgen_tetrahedralize(surf, name=name, options=opts, timeout=timeout,
+                                            isolate=isolate)
+        seconds["tetgen"] = seconds.get("tetgen", 0.0) + time.perf_counter() - t1
+        t2 = time.perf_counter()
+        nodes, tets, rep = improve_tets(nodes, tets, footprint=surf.faces[fp_surf],
+                                        q_bad=_q_bad(th))
+        seconds["improve"] = seconds.get("improve", 0.0) + time.perf_counter() - t2
+        bad = failing_cells(nodes, tets, "tet4", th)
+        if not len(bad) or attempt >= retries or len(bad) > _retry_limit(len(tets)):
+            # (many failing tets: the gate is out of TetGen's reach, not a local defect)
+            return surf, fp_surf, nodes, tets, rep, attempt + 1, moved
+        attempt += 1
+        # the surface vertices of the failing tets (TetGen -Y keeps the input points first)
+        verts = np.unique(tets[bad])
+        verts = verts[verts < surf.n_points]
+        msg = (f"{name}: {len(bad)} tets below the quality gate after TetGen {opts.switches()}"
+               f"; retry {attempt} of {retries}")
+        if guard_surf is not None and len(verts):
+            locked = np.zeros(surf.n_points, dtype=bool)
+            locked[surf.faces[guard_surf].ravel()] = True
+            verts = verts[~locked[verts]]
+            if len(verts):
+                rr = repair_surface(surf, guard_surf, fair_vertices=verts, fair_rings=attempt,
+                                    name=name)
+                moved = max(moved, rr.report.max_displacement)
+                surf, fp_surf, guard_surf = rr.surface, rr.face_map[fp_surf], rr.protected
+                msg += (f": faired {len(verts)} surface vertices and their {attempt} "
+                        f"ring(s) (max move {rr.report.max_displacement:.3f} mm)")
+        opts = _retry_options(options, attempt)
+        msg += f", TetGen {opts.switches()}"
+        log.warning(msg)
+        notes.append(msg)
+
+
 def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone", *,
                        anatomy: str | None = None, backend: str = "tetgen",
                        tetgen: TetgenOptions | None = None,
@@ -248,7 +323,7 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
                        fixed_depth: float = 5.0, load_direction: np.ndarray | None = None,
                        load_depth: float = 5.0,
                        node_sets: Mapping[str, NodeSelector] | None = None,
-                       isolate: bool = True) -> BoneMeshResult:
+                       isolate: bool = True, retries: int = 3) -> BoneMeshResult:
     """Like :func:`mesh_bone` but also returns the repair/optimisation reports and timings."""
     t0 = time.perf_counter()
     seconds: dict[str, float] = {}
@@ -267,17 +342,20 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
     fp_center = footprint_centroid(bone, fp)
     axis = long_axis(bone.points, bone.faces)
     rep_repair = None
+    attempts, moved = 1, 0.0
     if backend == "tetgen":
-        surf, fp_surf = bone, fp
+        surf, fp_surf, guard_surf = bone, fp, None
         if repair:
             guard = _guard_faces(bone, fp, guard_rings)
             rr = repair_surface(bone, guard, name=name)
             surf, fp_surf, rep_repair = rr.surface, rr.face_map[fp], rr.report
+            guard_surf = rr.protected
+            moved = rep_repair.max_displacement
             seconds["repair"] = time.perf_counter() - t0
-        t1 = time.perf_counter()
-        nodes, tets = tetgen_tetrahedralize(surf, name=name, options=tetgen,
-                                            timeout=timeout or 300.0, isolate=isolate)
-        seconds["tetgen"] = time.perf_counter() - t1
+        surf, fp_surf, nodes, tets, rep_opt, attempts, moved_retry = _tetgen_until_good(
+            surf, fp_surf, guard_surf, name, tetgen or TetgenOptions(), th, retries,
+            timeout or 300.0, isolate, seconds, notes)
+        moved = max(moved, moved_retry)
         locked = surf.faces[fp_surf]
     elif backend == "ftetwild":
         t1 = time.perf_counter()
@@ -285,11 +363,11 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
                                               timeout=timeout or 1800.0, isolate=isolate)
         seconds["ftetwild"] = time.perf_counter() - t1
         locked = None
+        t2 = time.perf_counter()
+        nodes, tets, rep_opt = improve_tets(nodes, tets, footprint=locked, q_bad=_q_bad(th))
+        seconds["improve"] = time.perf_counter() - t2
     else:
         raise MeshingError(f"{name}: unknown backend {backend!r} (tetgen or ftetwild)")
-    t2 = time.perf_counter()
-    nodes, tets, rep_opt = improve_tets(nodes, tets, footprint=locked, q_bad=_q_bad(th))
-    seconds["improve"] = time.perf_counter() - t2
     nodes, tets, remap = _compact(nodes, tets)
     if backend == "tetgen":
         fp_tris = remap[locked]
@@ -322,7 +400,8 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
     log.info("%s: %d nodes, %d tets, footprint %d faces (distance %.3g mm), %s", name,
              part.n_points, part.n_cells, len(fp_tris), dist,
              ", ".join(f"{k} {v.size} nodes" for k, v in sets.items()) or "no node sets")
-    return BoneMeshResult(part, backend, dist, seconds, rep_repair, rep_opt, tuple(notes))
+    return BoneMeshResult(part, backend, dist, seconds, rep_repair, rep_opt, tuple(notes),
+                          attempts, moved)
 
 
 def _nearest_footprint(bone: Surface, fp: np.ndarray, nodes: np.ndarray,
@@ -352,7 +431,7 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
               thresholds: QualityThresholds | None = None, fixed_depth: float = 5.0,
               load_direction: np.ndarray | None = None, load_depth: float = 5.0,
               node_sets: Mapping[str, NodeSelector] | None = None,
-              isolate: bool = True) -> Part:
+              isolate: bool = True, retries: int = 3) -> Part:
     """Tetrahedral mesh of a bone with its cartilage footprint as a named surface.
 
     Parameters
@@ -386,6 +465,9 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
         Extra node sets: ``selector(points, footprint_centroid) -> ids``.
     isolate : bool
         Run the mesher in a child process (time limit, crash safety).
+    retries : int
+        TetGen retries (with surface fairing around the failing tets and other switches)
+        while tets fail the quality gate ``thresholds`` (see the module docstring).
 
     Returns
     -------
@@ -402,4 +484,4 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
                               guard_rings=guard_rings, timeout=timeout,
                               thresholds=thresholds, fixed_depth=fixed_depth,
                               load_direction=load_direction, load_depth=load_depth,
-                              node_sets=node_sets, isolate=isolate).part
+                              node_sets=node_sets, isolate=isolate, retries=retries).part

@@ -77,6 +77,8 @@ class HipMeshOptions:
     fixed_depth, load_depth : float
         Slab depths (mm) of the femur ``fixed`` and pelvis ``load`` node sets.
     tetgen, ftetwild : options or None
+    retries : int
+        Bone mesher retries while tets fail the gate (see :func:`~.bone.mesh_bone`).
     """
 
     backend: str = "tetgen"
@@ -89,6 +91,7 @@ class HipMeshOptions:
     load_depth: float = 5.0
     tetgen: TetgenOptions | None = None
     ftetwild: FtetwildOptions | None = None
+    retries: int = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,7 +177,8 @@ def mesh_hip(hip: HipGeometry, options: HipMeshOptions | None = None, *,
                                  backend=opt.backend, tetgen=opt.tetgen, ftetwild=opt.ftetwild,
                                  timeout=opt.timeout, thresholds=opt.thresholds,
                                  fixed_depth=opt.fixed_depth, load_depth=opt.load_depth,
-                                 load_direction=load_dir, node_sets=sets)
+                                 load_direction=load_dir, node_sets=sets,
+                                 retries=opt.retries)
         if sets is not None and pelvis_footprints:
             from .gap import split_footprint
 

@@ -58,6 +58,7 @@ __all__ = [
     "METRICS",
     "cell_metrics",
     "cell_centroids",
+    "failing_cells",
     "QualityThresholds",
     "MetricSummary",
     "GateResult",
@@ -421,6 +422,17 @@ def _compare(values: np.ndarray, op: str, limit: float) -> np.ndarray:
         else:
             ok = values <= limit
     return ~ok
+
+
+def failing_cells(points: np.ndarray, cells: np.ndarray, cell_type: str,
+                  thresholds: QualityThresholds | None = None) -> np.ndarray:
+    """(f,) int: ids of the cells that fail any check of the gate."""
+    th = thresholds or QualityThresholds()
+    values = cell_metrics(np.asarray(points, dtype=np.float64), cells, cell_type)
+    bad = np.zeros(len(cells), dtype=bool)
+    for metric, op, limit in th.checks():
+        bad |= _compare(values[metric], op, limit)
+    return np.flatnonzero(bad)
 
 
 def quality_report(part_or_points: Part | np.ndarray, cells: np.ndarray | None = None,

@@ -15,7 +15,14 @@ vertices may change):
    around them are smoothed (Taubin lambda/mu, little shrinkage); the ring grows until no
    pair is left.
 
-Both steps repeat until the surface is clean or ``max_rounds`` is reached. Every vertex of a
+Both steps repeat until the surface is clean or ``max_rounds`` is reached. If pairs are left
+then (sheets that cross, folds larger than the smoothing reaches), the repair does not give
+up but escalates: 3. **fairing** -- a growing region around the intersecting faces (2, 3, 5,
+8, ... rings) is replaced by the harmonic membrane its surroundings span (every free vertex
+at the mean of its neighbours, a sparse solve), which flattens any dent or fold inside it,
+until no pair is left; only pairs inside the guard raise. The same fairing, seeded by the
+caller (``fair_vertices``), flattens the spots where TetGen made tets below the quality gate
+(:func:`cargen_fe.meshing.bone.mesh_bone`). Every vertex of a
 protected face is locked; a collapse next to the footprint merges the free vertex into the
 locked one. The loops run over the few hundred bad triangles only, never over all faces.
 
@@ -78,16 +85,21 @@ class RepairReport(Record):
     max_displacement: float  # largest move of any vertex (removed ones: to their merge point)
     rounds: int
     locked_vertices: int
-
+    faired_vertices: int = 0  # moves by the harmonic fairing (escalation or fair_vertices)
+    fairing_rounds: int = 0
 
     def summary(self) -> str:
-        return (f"self-intersecting pairs {self.intersections_before} -> "
-                f"{self.intersections_after}, slivers {self.slivers_before} -> "
-                f"{self.slivers_after} (min angle {self.min_angle_before:.2f} -> "
-                f"{self.min_angle_after:.2f} deg), sharp creases {self.creases_before} -> "
-                f"{self.creases_after}, {self.n_collapses} collapses, "
-                f"{self.n_flips} flips, {self.n_vertices_moved} vertices moved "
-                f"(max {self.max_displacement:.3f} mm), {self.n_vertices_removed} removed")
+        parts = [f"self-intersecting pairs {self.intersections_before} -> "
+                 f"{self.intersections_after}",
+                 f"slivers {self.slivers_before} -> {self.slivers_after} (min angle "
+                 f"{self.min_angle_before:.2f} -> {self.min_angle_after:.2f} deg)",
+                 f"sharp creases {self.creases_before} -> {self.creases_after}",
+                 f"{self.n_collapses} collapses", f"{self.n_flips} flips",
+                 f"{self.n_vertices_moved} vertices moved (max {self.max_displacement:.3f} "
+                 "mm)", f"{self.n_vertices_removed} removed"]
+        if self.faired_vertices:
+            parts.append(f"{self.faired_vertices} faired in {self.fairing_rounds} rounds")
+        return ", ".join(parts)
 
 
 @dataclass(frozen=True)
@@ -417,11 +429,49 @@ def _intersections(m: _Mesh, known: np.ndarray | None = None) -> np.ndarray:
     return np.unique(np.sort(out, axis=1), axis=0)
 
 
+def _fair(m: _Mesh, verts: np.ndarray) -> int:
+    """Move the free ``verts`` onto the uniform harmonic membrane spanned by the other
+    vertices (each at the mean of its neighbours); returns how many moved.
+
+    Uniform weights keep the solve well posed on any mesh, folded or not (cotangent weights
+    turn negative on folds); a region component without a fixed neighbour keeps its place.
+    """
+    from scipy.sparse.csgraph import connected_components
+    from scipy.sparse.linalg import spsolve
+
+    verts = np.unique(verts[~m.locked[verts]])
+    if not len(verts):
+        return 0
+    adj = m.vertex_adjacency()
+    inside = np.zeros(len(m.p), dtype=bool)
+    inside[verts] = True
+    rows = adj[verts]
+    to_fixed = np.asarray(rows[:, ~inside].sum(axis=1)).ravel() > 0
+    sub = rows[:, verts]
+    _, comp = connected_components(sub, directed=False)
+    anchored = np.zeros(comp.max() + 1, dtype=bool)
+    anchored[comp[to_fixed]] = True
+    keep = anchored[comp]  # components touching a fixed vertex
+    verts, rows = verts[keep], rows[keep]
+    if not len(verts):
+        return 0
+    inside[:] = False
+    inside[verts] = True
+    deg = np.asarray(rows.sum(axis=1)).ravel()
+    a_rr = (sp.diags(deg) - rows[:, verts]).tocsc()
+    x = np.asarray(spsolve(a_rr, rows[:, ~inside] @ m.p[~inside])).reshape(-1, 3)
+    ok = np.all(np.isfinite(x), axis=1)
+    m.p[verts[ok]] = x[ok]
+    m.dirty[verts[ok]] = True
+    return int(ok.sum())
+
+
 # ----------------------------------------------------------------------------- entry point
 def repair_surface(surface: Surface, guard: np.ndarray | None = None, *,
                    sliver_angle: float = 10.0, crease_angle: float = 30.0,
                    short_edge: float = 0.2,
-                   max_rounds: int = 8,
+                   max_rounds: int = 8, fair_rounds: int = 8,
+                   fair_vertices: np.ndarray | None = None, fair_rings: int = 1,
                    verify: bool = False, name: str | None = None) -> RepairResult:
     """Remove self-intersections and sliver triangles outside ``guard``.
 
@@ -442,6 +492,15 @@ def repair_surface(surface: Surface, guard: np.ndarray | None = None, *,
         tet at such an edge would have a dihedral angle at most this small.
     max_rounds : int
         Rounds of sliver fixing + intersection smoothing.
+    fair_rounds : int
+        Rounds of harmonic fairing on growing regions when the smoothing rounds leave
+        self-intersections (0: raise as soon as the smoothing rounds fail).
+    fair_vertices : (v,) int, optional
+        Vertices whose neighbourhood (``fair_rings`` rings) is faired before anything else
+        (free ones only), for example where the tets below the quality gate touch the
+        surface.
+    fair_rings : int
+        Rings around ``fair_vertices``.
     verify : bool
         Re-test the whole surface for self-intersections at the end (the loop re-tests only
         the faces it changed, which is exact but local).
@@ -455,8 +514,8 @@ def repair_surface(surface: Surface, guard: np.ndarray | None = None, *,
     Raises
     ------
     MeshingError
-        When intersecting faces are all protected, or intersections remain after
-        ``max_rounds``.
+        When intersecting faces all lie in the guard, or intersections remain after the
+        smoothing and fairing rounds.
     """
     label = name or surface.name
     prot = (np.zeros(0, dtype=np.int64) if guard is None
@@ -471,6 +530,10 @@ def repair_surface(surface: Surface, guard: np.ndarray | None = None, *,
     pairs = _intersections(m)
     inter_before = len(pairs)
     creases_before = len(_sharp_edges(m, crease_angle)[0])
+    n_fair = fair_round = 0
+    if fair_vertices is not None and len(fair_vertices):
+        seeds = np.asarray(fair_vertices, dtype=np.int64)
+        n_fair += _fair(m, _rings(m, seeds, max(fair_rings, 0)))
     rounds = 0
     ring = 2
     min_len = short_edge * float(np.median(surface.edge_lengths)) if short_edge > 0 else 0.0
@@ -502,11 +565,28 @@ def repair_surface(surface: Surface, guard: np.ndarray | None = None, *,
         if len(crease_seeds):
             _smooth(m, _rings(m, crease_seeds, 1), 3, tangential=False)
     pairs = _intersections(m, pairs)
+    k = 2
+    while len(pairs) and fair_round < fair_rounds:
+        # escalation: the smoothing did not untangle the surface; fair a growing region
+        if np.all(m.locked_face[pairs]):
+            raise MeshingError(f"{label}: {len(pairs)} self-intersecting face pairs lie in "
+                               "the protected footprint; repair the bone before choosing it")
+        fair_round += 1
+        n_fair += _fair(m, _rings(m, np.unique(m.f[pairs.ravel()]), k))
+        if min_len > 0:
+            _collapse_short(m, min_len, sliver_angle)
+        _fix_slivers(m, sliver_angle)
+        pairs = _intersections(m, pairs)
+        k = int(np.ceil(1.5 * k))
+    if fair_round:
+        log.info("%s: repair: fairing (%d rounds) for self-intersections the smoothing left",
+                 label, fair_round)
     if verify:
         pairs = _intersections(m)
     if len(pairs):
         raise MeshingError(f"{label}: {len(pairs)} self-intersecting face pairs remain after "
-                           f"{rounds} repair rounds (first faces {pairs[:3].tolist()})")
+                           f"{rounds} repair rounds and {fair_round} fairing rounds (first "
+                           f"faces {pairs[:3].tolist()})")
     # compact
     alive = m.faces_alive()
     faces = m.f[alive]
@@ -546,6 +626,8 @@ def repair_surface(surface: Surface, guard: np.ndarray | None = None, *,
         max_displacement=float(max(disp_alive.max(initial=0.0), disp_removed.max(initial=0.0))),
         rounds=rounds,
         locked_vertices=int(m.locked.sum()),
+        faired_vertices=n_fair,
+        fairing_rounds=fair_round,
     )
     log.info("%s: repair: %s", label, report.summary())
     return RepairResult(new_surface, protected_new, vertex_map, face_map, report)

@@ -1,0 +1,188 @@
+"""Bones made in code with the defects real segmentations have.
+
+The base bone is the phantom femur with a 2 mm collar around the shaft (a thin wall like an
+iliac wing; near-equilateral triangles), or a marching-cubes bone (the needles and caps of a
+segmentation everywhere, the footprint included). The defects sit away from the joint:
+
+* :func:`crossing_sheets` -- a dent pushed through the wall behind it (thin cortical walls
+  that cross);
+* :func:`fold` -- a vertex dragged past its neighbour within the surface (a tangential
+  fold: its fan folds over); :func:`twisted_patch` -- a disc of vertices rotated about the normal
+  (many triangles turned over in the tangent plane);
+* :func:`needle` -- one edge split at 1 % of its length; :func:`needles_and_caps` -- many,
+  and vertices moved onto the opposite edge's line.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from cargen_fe.surface import Surface
+
+COLLAR = (-50.0, 32.0, 2.0)  # z, outer radius, thickness (mm)
+
+
+@functools.lru_cache(maxsize=2)
+def collared(edge: float = 2.0):
+    """The phantom hip whose femur has a thin collar; returns the phantom."""
+    from cargen_fe.phantom import hip_phantom
+
+    return hip_phantom(edge, collar=COLLAR)
+
+
+@functools.lru_cache(maxsize=2)
+def collared_footprint(edge: float = 2.0) -> np.ndarray:
+    """The femoral cartilage footprint on the collared femur."""
+    from cargen_fe.cartilage.generate import generate_hip_cartilage
+
+    ph = collared(edge)
+    return np.asarray(generate_hip_cartilage(ph.femur, ph.pelvis).femoral.footprint)
+
+
+def crossing_sheets(s: Surface, center, radius: float, depth: float,
+                    axis=(0.0, 0.0, 1.0)) -> Surface:
+    """Push the sheet facing ``axis`` at ``center`` down by ``depth`` mm over a disc of
+    ``radius`` mm (smooth cos^2 profile): deeper than the wall is thick, it crosses the
+    sheet behind."""
+    p = s.points.copy()
+    ax = np.asarray(axis, dtype=np.float64)
+    ax /= np.linalg.norm(ax)
+    d = p - np.asarray(center, dtype=np.float64)
+    along = d @ ax
+    perp = np.linalg.norm(d - along[:, None] * ax, axis=1)
+    sel = (along > -0.25) & (along < 0.5) & (perp < radius) & (s.vertex_normals @ ax > 0.5)
+    w = np.cos(0.5 * np.pi * np.clip(perp / radius, 0.0, 1.0)) ** 2
+    p[sel] -= (depth * w[sel])[:, None] * ax
+    return Surface(p, s.faces, s.name + " crossing")
+
+
+def fold(s: Surface, near: np.ndarray, factor: float = 1.6) -> tuple[Surface, int]:
+    """Drag the vertex nearest ``near`` past one of its neighbours within the surface (a
+    tangential fold: its fan folds over); returns the surface and the vertex."""
+    p = s.points.copy()
+    v = int(np.argmin(np.linalg.norm(p - near, axis=1)))
+    nbr = np.unique(s.faces[np.any(s.faces == v, axis=1)])
+    w = int([x for x in nbr if x != v][0])
+    p[v] = p[v] + factor * (p[w] - p[v])
+    return Surface(p, s.faces, "folded"), v
+
+
+def needle(s: Surface, near: np.ndarray, t: float = 0.01) -> Surface:
+    """Split the edge nearest ``near`` at 1 % of its length: two needle triangles."""
+    f = s.faces
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    mid = s.points[e].mean(axis=1)
+    a, b = e[int(np.argmin(np.linalg.norm(mid - near, axis=1)))]
+    x = len(s.points)
+    p = np.vstack([s.points, s.points[a] + t * (s.points[b] - s.points[a])])
+    new = []
+    for tri in f.tolist():
+        if a in tri and b in tri:
+            i = tri.index(a)
+            # rotate to (a, ., .) keeping orientation, then split the edge a-b
+            r = tri[i:] + tri[:i]
+            if r[1] == b:
+                new += [[a, x, r[2]], [x, b, r[2]]]
+            else:
+                new += [[a, r[1], x], [x, r[1], b]]
+        else:
+            new.append(tri)
+    return Surface(p, np.array(new), "needles")
+
+
+def twisted_patch(s: Surface, near, radius: float = 5.0, angle: float = 360.0) -> Surface:
+    """Rotate the vertices within ``radius`` of the vertex nearest ``near`` about its normal,
+    by ``angle`` degrees at the centre falling to 0 at the rim."""
+    p = s.points.copy()
+    i0 = int(np.argmin(np.linalg.norm(p - np.asarray(near), axis=1)))
+    n = s.vertex_normals[i0]
+    d = p - p[i0]
+    r = np.linalg.norm(d - (d @ n)[:, None] * n, axis=1)
+    sel = r < radius
+    t = np.radians(angle) * (1.0 - r[sel] / radius)
+    x = d[sel]
+    cos, sin = np.cos(t)[:, None], np.sin(t)[:, None]
+    p[sel] = p[i0] + x * cos + np.cross(n, x) * sin + n * (x @ n)[:, None] * (1 - cos)
+    return Surface(p, s.faces, s.name + " twist")
+
+
+def needles_and_caps(s: Surface, near, count: int = 10) -> Surface:
+    """Near ``near``: ``count`` edges split at 1 % of their length (two needle triangles on
+    each side), and ``count`` vertices moved to 2 % of their height above the opposite edge
+    (caps, an angle near 180 degrees)."""
+    p = list(s.points)
+    faces = s.faces.copy()
+    cen = s.face_centroids
+    order = np.argsort(np.linalg.norm(cen - np.asarray(near), axis=1))
+    used = np.zeros(s.n_points, dtype=bool)
+    alive = np.ones(len(faces), dtype=bool)
+    extra = []
+    done = 0
+    for fi in order[: 8 * count]:
+        if done == count:
+            break
+        a, b, c = (int(x) for x in faces[fi])
+        other = np.flatnonzero(np.isin(faces, [a, b]).sum(axis=1) == 2)
+        other = other[other != fi]
+        if used[[a, b, c]].any() or len(other) != 1 or used[faces[other[0]]].any():
+            continue
+        o = int(other[0])
+        d = int(next(x for x in faces[o] if x not in (a, b)))
+        x = len(p)
+        p.append(s.points[a] + 0.01 * (s.points[b] - s.points[a]))
+        extra += [[a, x, c], [x, b, c], [b, x, d], [x, a, d]]
+        alive[[fi, o]] = False
+        used[[a, b, c, d]] = True
+        done += 1
+    pts = np.array(p)
+    out = np.vstack([faces[alive], np.array(extra, dtype=np.int64).reshape(-1, 3)])
+    moved = np.zeros(len(pts), dtype=bool)
+    caps = 0
+    for fi in order[8 * count: 16 * count]:
+        if caps == count:
+            break
+        a, b, c = faces[fi]
+        if not alive[fi] or moved[[a, b, c]].any() or used[[a, b, c]].any():
+            continue
+        m = 0.5 * (pts[a] + pts[b])
+        pts[c] = m + 0.02 * (pts[c] - m)
+        moved[[a, b, c]] = True
+        caps += 1
+    return Surface(pts, out, s.name + " needles")
+
+
+def _mc(sdf, lo, hi, spacing: float, name: str) -> Surface:
+    """Marching-cubes surface of an implicit function, cleaned."""
+    import igl
+
+    from cargen_fe.cleaning import clean_surface
+
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    n = np.ceil((hi - lo) / spacing).astype(int) + 1
+    axes = [np.arange(k) * spacing + lo[i] for i, k in enumerate(n)]
+    z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")  # x fastest
+    grid = np.c_[x.ravel(), y.ravel(), z.ravel()]
+    v, f, _ = igl.marching_cubes(sdf(grid), grid, int(n[0]), int(n[1]), int(n[2]), 0.0)
+    return clean_surface(v, f, name)[0]
+
+
+@functools.lru_cache(maxsize=1)
+def marching_cubes_hip(spacing: float = 1.0) -> tuple[Surface, Surface]:
+    """A femur-like capsule with a spherical head (radius 12 at z = 25) and a cup over the
+    head 2 mm away, both by marching cubes: segmentation triangles everywhere (min angle a
+    few degrees), the joint included."""
+    a, b, c = np.array([0.0, 0, -40]), np.array([0.0, 0, 20]), np.array([0.0, 0, 25])
+
+    def femur(x):
+        t = np.clip((x - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)
+        shaft = np.linalg.norm(x - (a + t[:, None] * (b - a)), axis=1) - 8.0
+        return np.minimum(shaft, np.linalg.norm(x - c, axis=1) - 12.0)
+
+    def cup(x):
+        r = np.linalg.norm(x - c, axis=1)
+        return np.maximum(np.maximum(14.0 - r, r - 18.0), c[2] + 2.0 - x[:, 2])
+
+    return (_mc(femur, [-14, -14, -50], [14, 14, 39], spacing, "mc femur"),
+            _mc(cup, [-22, -22, 24], [22, 22, 47], spacing, "mc cup"))

@@ -1,0 +1,150 @@
+"""Graded bones: the size field, the adapted surfaces, the cartilage stage's two modes, and
+bones with segmentation defects meshed through the graded path."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from defect_bones import (
+    collared,
+    crossing_sheets,
+    fold,
+    marching_cubes_hip,
+    needles_and_caps,
+    twisted_patch,
+)
+from helpers import phantom
+
+from cargen_fe.cartilage.params import BoneMeshParams, HipParams
+from cargen_fe.config import override
+from cargen_fe.errors import InputError
+from cargen_fe.geometry.distance import SurfaceDistance
+from cargen_fe.geometry.intersect import intersecting_pairs
+from cargen_fe.geometry.remesh import surface_deviation
+from cargen_fe.io import read_surface, write_surface
+from cargen_fe.meshing.adapt import adapt_bone, adapt_bones, bone_size_field
+from cargen_fe.meshing.bone import mesh_bone_detailed
+from cargen_fe.meshing.quality import failing_cells
+from cargen_fe.meshing.repair import triangle_min_angles
+from cargen_fe.stages import CartilageOptions, cartilage_stage
+
+
+def _clean(s) -> None:
+    assert s.is_closed and s.is_edge_manifold and s.is_consistently_oriented
+    assert len(intersecting_pairs(s.points, s.faces, exclude_shared=False)) == 0
+
+
+@pytest.fixture(scope="module")
+def adapted():
+    ph = phantom(2.0)
+    return ph, *adapt_bones(ph.femur, ph.pelvis, BoneMeshParams(joint_size=1.5))
+
+
+def test_size_field_is_the_joint_size_in_the_joint_and_grows_away(adapted):
+    ph = adapted[0]
+    p = BoneMeshParams(joint_size=1.5, far_size=5.0)
+    d, _, _ = SurfaceDistance(ph.pelvis)(ph.femur.points)
+    h, limit = bone_size_field(ph.femur, d, p)
+    assert limit == pytest.approx(d.min() + p.joint_distance)
+    assert np.all(h[d <= limit] == p.joint_size)
+    assert h.min() == p.joint_size and h.max() <= p.far_size
+    e = ph.femur.edges
+    assert np.all(np.abs(h[e[:, 0]] - h[e[:, 1]]) <= 0.3 * ph.femur.edge_lengths + 1e-9)
+    # far from the joint (the shaft) the size reaches its cap
+    assert np.median(h[ph.femur.points[:, 2] < -60]) == pytest.approx(p.far_size)
+
+
+def test_adapted_bones_follow_the_joint_and_report_their_distance(adapted):
+    ph, femur, pelvis, reports = adapted
+    for key, bone, other, inp in (("femur", femur, pelvis, ph.femur),
+                                  ("pelvis", pelvis, femur, ph.pelvis)):
+        _clean(bone)
+        rep = reports[key]
+        assert (rep.faces_in, rep.faces_out) == (inp.n_faces, bone.n_faces)
+        assert triangle_min_angles(bone.points, bone.faces).min() == pytest.approx(
+            rep.min_angle_out) and rep.min_angle_out > 20.0
+        d_in, d_out, _ = surface_deviation(inp, bone)
+        assert rep.hausdorff == pytest.approx(max(d_in.max(), d_out.max()))
+        assert rep.mean_distance == pytest.approx(0.5 * (d_in.mean() + d_out.mean()))
+        assert rep.mean_distance < 0.15 and rep.hausdorff < 1.5  # 90 deg cut edge: ~1.2
+        d, _, _ = SurfaceDistance(other)(bone.points)
+        joint = bone.edges[(d[bone.edges] < rep.joint_limit - 0.5).all(axis=1)]
+        ln = np.linalg.norm(bone.points[joint[:, 0]] - bone.points[joint[:, 1]], axis=1)
+        assert 1.2 < np.median(ln) < 1.8  # joint_size 1.5
+    assert femur.n_faces < ph.femur.n_faces and reports["femur"].to_dict()["repair"]
+
+
+def test_bone_mesh_params_are_checked():
+    with pytest.raises(InputError, match="graded or full"):
+        BoneMeshParams(mode="coarse")
+    with pytest.raises(InputError, match="far_size"):
+        BoneMeshParams(joint_size=3.0, far_size=2.0)
+    with pytest.raises(InputError, match="positive"):
+        override(HipParams(), {"bone_mesh.tolerance": "0"})
+    assert override(HipParams(), {"bone_mesh.mode": "full"}).bone_mesh.mode == "full"
+
+
+def test_cartilage_stage_graded_and_full(tmp_path):
+    ph = phantom(3.0)
+    f = write_surface(tmp_path / "f.ply", ph.femur)
+    p = write_surface(tmp_path / "p.ply", ph.pelvis)
+    full = cartilage_stage(f, p, tmp_path / "full", CartilageOptions(
+        override(HipParams(), {"bone_mesh.mode": "full"})))
+    graded = cartilage_stage(f, p, tmp_path / "graded", CartilageOptions(
+        override(HipParams(), {"bone_mesh.joint_size": "2.0"})))
+    # full: the cleaned bone is written as it was read
+    cleaned, _ = read_surface(f)
+    written, _ = read_surface(tmp_path / "full" / "femur.ply")
+    assert np.array_equal(written.points, cleaned.points)
+    assert np.array_equal(written.faces, cleaned.faces)
+    assert full.summary["bone_mesh"] == {"mode": "full"}
+    # graded: the adapted bone is the bone of the cartilage folder, reported in measures
+    measures = json.loads((tmp_path / "graded" / "measures.json").read_text())
+    rep = measures["bone_mesh"]["femur"]
+    assert measures["bone_mesh"]["mode"] == "graded"
+    assert rep["faces_out"] == graded.value.femur.n_faces != cleaned.n_faces
+    assert np.array_equal(graded.value.femoral.bone.points, graded.value.femur.points)
+    assert "[bone_mesh]" in (tmp_path / "graded" / "params.toml").read_text()
+    # the cartilage comes out much the same
+    for a, b in ((full.value.femoral_measures, graded.value.femoral_measures),
+                 (full.value.acetabular_measures, graded.value.acetabular_measures)):
+        assert abs(a.coverage_area - b.coverage_area) < 0.1 * a.coverage_area
+        assert abs(a.mean_thickness - b.mean_thickness) < 0.1 * a.mean_thickness
+
+
+# ----------------------------------------------------------------------------- defects
+DEFECTS = {
+    "crossing sheets": lambda s: crossing_sheets(s, [24, 0, -49], 7.0, 4.0),
+    "tangential fold": lambda s: fold(s, [16, 0, -70], 1.8)[0],
+    "twisted patch": lambda s: twisted_patch(s, [16, 0, -70]),
+    "needles and caps": lambda s: needles_and_caps(s, [0, 16, -70]),
+}
+
+
+@pytest.mark.parametrize("defect", sorted(DEFECTS))
+def test_graded_path_meshes_defect_bones(defect):
+    ph = collared(2.0)
+    bone = DEFECTS[defect](ph.femur)
+    out, rep = adapt_bone(bone, ph.pelvis, BoneMeshParams(joint_size=2.0))
+    _clean(out)
+    assert rep.min_angle_out >= 10.0  # the repair's sliver angle
+    footprint = np.flatnonzero(out.face_centroids[:, 2] > 12.0)  # the head
+    res = mesh_bone_detailed(out, footprint, "femur_bone", anatomy="femur")
+    assert len(failing_cells(res.part.points, res.part.cells, "tet4")) == 0
+
+
+def test_graded_path_meshes_a_marching_cubes_hip():
+    """Segmentation triangles in the joint too (min angle about 4 deg): any tet on a face
+    with an angle below 5.7 deg has a scaled Jacobian below 0.1, so the footprint itself
+    must be rebuilt -- which only the graded path does."""
+    from cargen_fe.cartilage.generate import generate_hip_cartilage
+
+    femur, cup = marching_cubes_hip()
+    assert triangle_min_angles(femur.points, femur.faces).min() < 5.0
+    f2, c2, _ = adapt_bones(femur, cup, BoneMeshParams(joint_size=1.5))
+    hip = generate_hip_cartilage(f2, c2)
+    for bone, cart, name in ((f2, hip.femoral, "femur_bone"), (c2, hip.acetabular, "cup")):
+        res = mesh_bone_detailed(bone, cart.footprint, name)
+        assert len(failing_cells(res.part.points, res.part.cells, "tet4")) == 0
