@@ -76,6 +76,23 @@ def test_adapted_bones_follow_the_joint_and_report_their_distance(adapted):
     assert femur.n_faces < ph.femur.n_faces and reports["femur"].to_dict()["repair"]
 
 
+def test_a_bone_that_cannot_be_adapted_is_kept_as_segmented(monkeypatch):
+    import cargen_fe.meshing.adapt as adapt
+    from cargen_fe.errors import MeshingError
+
+    ph = phantom(3.0)
+
+    def fail(bone, *a, **k):
+        raise MeshingError("planted failure")
+
+    monkeypatch.setattr(adapt, "adapt_bone", fail)
+    femur, pelvis, reports = adapt.adapt_bones(ph.femur, ph.pelvis, BoneMeshParams())
+    assert femur is ph.femur and pelvis is ph.pelvis
+    assert reports["femur"].note == "planted failure"
+    assert "kept as segmented" in reports["femur"].summary()
+    assert reports["pelvis"].faces_out == ph.pelvis.n_faces
+
+
 def test_bone_mesh_params_are_checked():
     with pytest.raises(InputError, match="graded or full"):
         BoneMeshParams(mode="coarse")

@@ -45,6 +45,25 @@ def test_cartilage_params_and_set(tmp_path, bones, capsys):
     assert "delta = 4.0" in text and "delta = 3.5" in text
 
 
+def test_cartilage_bone_mesh_flag(tmp_path, bones, capsys):
+    from cargen_fe.io import read_surface
+
+    out = tmp_path / "full"
+    assert main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(out), "--bone-mesh",
+                 "full", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["bone_mesh"] == {"mode": "full"}
+    assert 'mode = "full"' in (out / "params.toml").read_text()
+    cleaned, _ = read_surface(bones[0])
+    written, _ = read_surface(out / "femur.ply")
+    assert written.n_faces == cleaned.n_faces
+    out = tmp_path / "graded"
+    assert main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(out), "--set",
+                 "bone_mesh.joint_size=2.5", "--json"]) == 0
+    bm = json.loads(capsys.readouterr().out)["bone_mesh"]
+    assert bm["mode"] == "graded" and bm["femur"]["joint_size"] == 2.5
+    assert bm["femur"]["faces_out"] < bm["femur"]["faces_in"] == cleaned.n_faces
+
+
 @pytest.mark.parametrize("problem", ["missing", "empty", "bad_set", "empty_step"])
 def test_cartilage_errors_are_one_line_and_leave_nothing(tmp_path, bones, capsys, problem):
     out = tmp_path / "out"

@@ -88,6 +88,12 @@ def summary_table(result) -> str:
                          f"{si['mean_thickness']:>9.2f}{si['max_thickness']:>8.2f}")
         lines.append(f"contact area {m['contact_area']:.0f} mm^2, min bone gap "
                      f"{m['min_bone_distance']:.2f} mm")
+        bm = m.get("bone_mesh", {})
+        graded = [f"{k} {b['faces_in']} -> {b['faces_out']} faces (Hausdorff "
+                  f"{b['hausdorff']:.2f} mm, mean {b['mean_distance']:.3f} mm)"
+                  for k, b in bm.items() if isinstance(b, dict)]
+        if graded:
+            lines.append("graded bones: " + "; ".join(graded))
     if "mesh" in st:
         lines.append("")
         lines.append(f"{'part':<13}{'elements':>10}{'min dihedral':>14}{'max dihedral':>14}"

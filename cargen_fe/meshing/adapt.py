@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..cartilage.params import BoneMeshParams
-from ..errors import MeshingError
+from ..errors import GeometryError, MeshingError
 from ..geometry.distance import SurfaceDistance
 from ..geometry.remesh import Projector, remesh, surface_deviation
 from ..geometry.sizing import curvature_size, limit_gradation, wall_thickness
@@ -99,8 +99,11 @@ class AdaptReport(Record):
     min_angle_out: float
     seconds: float
     repair: RepairReport | None = None
+    note: str = ""  # why the bone was kept as segmented, if it was
 
     def summary(self) -> str:
+        if self.note:
+            return f"{self.name}: kept as segmented ({self.faces_in} faces): {self.note}"
         return (f"{self.name}: {self.faces_in} -> {self.faces_out} faces (joint "
                 f"{self.joint_size:g} mm within {self.joint_limit:.2f} mm of the other bone, "
                 f"up to {self.far_size:g} mm), distance to the segmented bone: Hausdorff "
@@ -255,6 +258,10 @@ def adapt_bones(femur: Surface, pelvis: Surface, params: BoneMeshParams, *,
     The joints are measured on the bones as segmented: the femur's is the hip joint, the
     pelvis's the hip joint and, with a ``sacrum``, the sacroiliac joint (the sacrum's), each
     with its own closest approach.
+
+    A bone that cannot be adapted (its remeshed surface cannot be cleared of
+    self-intersections, or it is not edge-manifold) is kept as segmented, with a warning and
+    the reason in its report's ``note``: the mesh stage then treats it as ``full`` does.
 
     A bone that cannot be adapted (its remeshed surface cannot be cleared of
     self-intersections, or it is not edge-manifold) is kept as segmented, with a warning and
