@@ -95,8 +95,9 @@ __all__ = [
     "load_params", "load_scenario",
     # functions
     "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
-    "adapt_bones", "generate_hip_cartilage", "repair_joint_bones", "mesh_hip", "quality_report", "write_feb",
-    "validate_feb", "read_feb_parts", "run_febio", "read_xplt", "load_results",
+    "adapt_bones", "generate_hip_cartilage", "repair_joint_bones", "mesh_hip",
+    "quality_report", "write_feb", "validate_feb", "read_feb_parts", "run_febio", "read_xplt",
+    "load_results",
     "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
     "run_pipeline",
     # errors

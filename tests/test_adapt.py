@@ -39,7 +39,9 @@ def _clean(s) -> None:
 @pytest.fixture(scope="module")
 def adapted():
     ph = phantom(2.0)
-    return ph, *adapt_bones(ph.femur, ph.pelvis, BoneMeshParams(joint_size=1.5))
+    b = adapt_bones(ph.femur, ph.pelvis, BoneMeshParams(joint_size=1.5))
+    assert b.sacrum is None and set(b.reports) == {"femur", "pelvis"}
+    return ph, b.femur, b.pelvis, b.reports
 
 
 def test_size_field_is_the_joint_size_in_the_joint_and_grows_away(adapted):
@@ -86,11 +88,11 @@ def test_a_bone_that_cannot_be_adapted_is_kept_as_segmented(monkeypatch):
         raise MeshingError("planted failure")
 
     monkeypatch.setattr(adapt, "adapt_bone", fail)
-    femur, pelvis, reports = adapt.adapt_bones(ph.femur, ph.pelvis, BoneMeshParams())
-    assert femur is ph.femur and pelvis is ph.pelvis
-    assert reports["femur"].note == "planted failure"
-    assert "kept as segmented" in reports["femur"].summary()
-    assert reports["pelvis"].faces_out == ph.pelvis.n_faces
+    b = adapt.adapt_bones(ph.femur, ph.pelvis, BoneMeshParams())
+    assert b.femur is ph.femur and b.pelvis is ph.pelvis
+    assert b.reports["femur"].note == "planted failure"
+    assert "kept as segmented" in b.reports["femur"].summary()
+    assert b.reports["pelvis"].faces_out == ph.pelvis.n_faces
 
 
 def test_bone_mesh_params_are_checked():
@@ -160,7 +162,8 @@ def test_graded_path_meshes_a_marching_cubes_hip():
 
     femur, cup = marching_cubes_hip()
     assert triangle_min_angles(femur.points, femur.faces).min() < 5.0
-    f2, c2, _ = adapt_bones(femur, cup, BoneMeshParams(joint_size=1.5))
+    b = adapt_bones(femur, cup, BoneMeshParams(joint_size=1.5))
+    f2, c2 = b.femur, b.pelvis
     hip = generate_hip_cartilage(f2, c2)
     for bone, cart, name in ((f2, hip.femoral, "femur_bone"), (c2, hip.acetabular, "cup")):
         res = mesh_bone_detailed(bone, cart.footprint, name)

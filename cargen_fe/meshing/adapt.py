@@ -136,11 +136,14 @@ def bone_size_field(bone: Surface, distance: np.ndarray | Sequence[np.ndarray],
     """
     dists = [np.asarray(distance, dtype=np.float64)] if isinstance(distance, np.ndarray) else [
         np.asarray(d, dtype=np.float64) for d in distance]
-    mins = ([d_min] * len(dists) if d_min is None or np.isscalar(d_min) else list(d_min))
+    if d_min is None or isinstance(d_min, (int, float)):
+        mins: list[float | None] = [None if d_min is None else float(d_min)] * len(dists)
+    else:
+        mins = [float(x) for x in d_min]
     h = np.full(bone.n_points, params.far_size)
     limits = []
     for d, dm in zip(dists, mins, strict=True):
-        limit = float(d.min() if dm is None else dm) + params.joint_distance
+        limit = (float(d.min()) if dm is None else dm) + params.joint_distance
         limits.append(limit)
         h = np.minimum(h, np.clip(params.joint_size + params.growth * (d - limit),
                                   params.joint_size, params.far_size))
