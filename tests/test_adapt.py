@@ -78,6 +78,25 @@ def test_adapted_bones_follow_the_joint_and_report_their_distance(adapted):
     assert femur.n_faces < ph.femur.n_faces and reports["femur"].to_dict()["repair"]
 
 
+def test_with_a_sacrum_the_pelvis_is_graded_to_both_joints():
+    from cargen_fe.phantom import sacrum_phantom
+
+    ph = phantom(3.0)
+    sacrum = sacrum_phantom(3.0)
+    p = BoneMeshParams(joint_size=2.0)
+    hip_only = adapt_bones(ph.femur, ph.pelvis, p)
+    both = adapt_bones(ph.femur, ph.pelvis, p, sacrum=sacrum)
+    assert set(both.reports) == {"femur", "pelvis", "sacrum"} and both.sacrum is not None
+    _clean(both.sacrum)
+    # the sacroiliac joint is fine too: the pelvis keeps more faces, the femur is the same
+    assert both.pelvis.n_faces > hip_only.pelvis.n_faces
+    assert both.femur.n_faces == hip_only.femur.n_faces
+    d, _, _ = SurfaceDistance(both.sacrum)(both.pelvis.points)
+    near = both.pelvis.edges[(d[both.pelvis.edges] < d.min() + 2.0).all(axis=1)]
+    ln = np.linalg.norm(both.pelvis.points[near[:, 0]] - both.pelvis.points[near[:, 1]], axis=1)
+    assert np.median(ln) < 1.3 * p.joint_size
+
+
 def test_a_bone_that_cannot_be_adapted_is_kept_as_segmented(monkeypatch):
     import cargen_fe.meshing.adapt as adapt
     from cargen_fe.errors import MeshingError
