@@ -1,15 +1,28 @@
-"""Atomic file writing: write to a temporary file beside the target, then rename."""
+"""Atomic file writing: write to a temporary file beside the target, then rename.
+
+A process killed while writing leaves only hidden temporaries (``.NAME.XXXXXXXX.tmp.EXT``
+files, ``.staging-*`` folders), never a half-written file under the target's name;
+:func:`remove_stale_temporaries` clears them before a folder is written again.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_path", "atomic_open", "write_text_atomic"]
+__all__ = ["atomic_path", "atomic_open", "write_text_atomic", "staging_dir",
+           "remove_stale_temporaries", "STAGING_PREFIX"]
+
+#: Prefix of the hidden folders in which a set of files is staged before it is moved in.
+STAGING_PREFIX = ".staging-"
+#: Names of :func:`atomic_path`'s temporaries: ``.STEM.XXXXXXXX.tmpSUFFIX``.
+_TEMPORARY = re.compile(r"^\..*\.[A-Za-z0-9_]{8}\.tmp(\.[^.]*)?$")
 
 
 @contextlib.contextmanager
@@ -52,3 +65,33 @@ def write_text_atomic(target: str | os.PathLike[str], text: str) -> Path:
     with atomic_open(target) as fh:
         fh.write(text)
     return Path(target)
+
+
+def staging_dir(outdir: str | os.PathLike[str]) -> Path:
+    """A new hidden folder in ``outdir`` to stage files in before moving them into place."""
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
+
+
+def remove_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporaries a killed writer left in ``folder`` and its subfolders.
+
+    Only names this module makes are touched (see the module docstring). Call it only when
+    no other process writes into ``folder``. Returns what was removed.
+    """
+    removed: list[Path] = []
+    root = Path(folder)
+    if not root.is_dir():
+        return removed
+    for dirpath, dirnames, filenames in os.walk(root):
+        for d in [d for d in dirnames if d.startswith(STAGING_PREFIX)]:
+            shutil.rmtree(Path(dirpath) / d, ignore_errors=True)
+            removed.append(Path(dirpath) / d)
+            dirnames.remove(d)
+        for f in filenames:
+            if _TEMPORARY.match(f):
+                with contextlib.suppress(FileNotFoundError):
+                    (Path(dirpath) / f).unlink()
+                removed.append(Path(dirpath) / f)
+    return removed

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from . import stages
+from ._atomic import remove_stale_temporaries
 from .cartilage.gap_params import gap_params_to_toml
 from .cartilage.params import params_to_toml
 from .errors import CargenError, PipelineError
@@ -32,12 +33,15 @@ from .meshing.hip import HipMeshOptions
 from .provenance import Provenance, file_hash, tool_versions
 from .stages import CartilageOptions, SolveOptions, StageOutput
 
-__all__ = ["PipelineOptions", "StageResult", "PipelineResult", "run_pipeline", "STAGES"]
+__all__ = ["PipelineOptions", "StageResult", "PipelineResult", "run_pipeline", "run_stage",
+           "stage_names", "STAGES"]
 
 log = logging.getLogger(__name__)
 
 #: Stage names and their folders, in order.
 STAGES = {"cartilage": "1_cartilage", "mesh": "2_mesh", "feb": "3_feb", "solve": "4_solve"}
+#: The stage whose folder each stage reads.
+_PREVIOUS = {"mesh": "cartilage", "feb": "mesh", "solve": "feb"}
 
 #: What to try when a stage fails.
 HINTS = {
@@ -86,6 +90,7 @@ class StageResult:
     seconds: float = 0.0
     summary: dict[str, Any] = field(default_factory=dict)
     outputs: list[str] = field(default_factory=list)
+    note: str = ""  # why a stage was not run
 
 
 @dataclass
@@ -121,6 +126,7 @@ def _run_stage(name: str, outdir: Path, inputs: list[Path], config: dict[str, An
     stale = folder / "provenance.json"
     if stale.exists():
         stale.unlink()  # a half-redone stage must not look finished
+    remove_stale_temporaries(folder)  # left by a process killed while writing
     t0 = time.perf_counter()
     try:
         out = func(folder)
@@ -152,6 +158,117 @@ def _solve_progress(say: Progress) -> Callable[[float, float | None], None]:
         say(f"[solve] FEBio t = {t:g}{of}")
 
     return on_time
+
+
+def _finished(folder: Path) -> bool:
+    """True when ``folder`` holds a stage that finished: a readable provenance record whose
+    outputs all exist (the record is written last, so a stage cut short has none)."""
+    old = Provenance.read(folder)
+    return old is not None and all((folder / o).exists() for o in old.outputs)
+
+
+def stage_names(options: PipelineOptions | None = None) -> list[str]:
+    """The stages a run with ``options`` goes through, in order (solve only with ``solve``)."""
+    names = ["cartilage", "mesh", "feb"]
+    return [*names, "solve"] if (options or PipelineOptions()).solve else names
+
+
+def run_stage(name: str, femur: str | Path, pelvis: str | Path, outdir: str | Path,
+              options: PipelineOptions | None = None, *,
+              progress: Progress | None = None,
+              sacrum: str | Path | None = None) -> StageResult:
+    """Run one named stage of one subject, with provenance; skipped when unchanged.
+
+    The unit both :func:`run_pipeline` and the cohort runner (:mod:`cargen_fe.batch`, one
+    Dask task per stage) call. The stage before ``name`` must have finished in ``outdir``
+    (a valid ``provenance.json``): a folder a killed process left half-written is never
+    read by the next stage, and is redone when its own stage runs again.
+
+    Parameters
+    ----------
+    name : {"cartilage", "mesh", "feb", "solve"}
+    femur, pelvis : path-like
+        The subject's bone surface files.
+    outdir : path-like
+        The subject's output folder (stage subfolders ``1_cartilage``, ...).
+    options : PipelineOptions, optional
+    progress : callable, optional
+        Receives one line per event.
+    sacrum : path-like, optional
+        The subject's sacrum (see :func:`run_pipeline`).
+
+    Returns
+    -------
+    StageResult
+        ``status`` is ``"ran"``, ``"skipped"``, or for ``solve`` without FEBio ``"not run"``
+        (``note`` says why).
+
+    Raises
+    ------
+    PipelineError
+        Naming the stage: it failed, or the stage before it has not finished.
+    """
+    if name not in STAGES:
+        raise ValueError(f"unknown stage {name!r}; stages: {', '.join(STAGES)}")
+    opt = options or PipelineOptions()
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda s: log.info(s))
+    femur, pelvis = Path(femur), Path(pelvis)
+    folders = {k: outdir / v for k, v in STAGES.items()}
+    prev = _PREVIOUS.get(name)
+    if prev is not None and not _finished(folders[prev]):
+        raise PipelineError(name, f"the {prev} stage has not finished in {folders[prev]}/ "
+                            "(no valid provenance.json)", f"run the {prev} stage first")
+
+    if name == "cartilage":
+        bones = [femur, pelvis] + ([Path(sacrum)] if sacrum is not None else [])
+        for p in bones:
+            if not p.is_file():
+                raise PipelineError("cartilage", f"{p}: file not found", "check the path")
+        config: dict[str, Any] = {"params_toml": params_to_toml(opt.cartilage.params),
+                                  "units": opt.cartilage.units}
+        if sacrum is not None:
+            config["gap_params_toml"] = gap_params_to_toml(opt.cartilage.gap_params)
+        return _run_stage(
+            "cartilage", outdir, bones, config,
+            lambda folder: stages.cartilage_stage(femur, pelvis, folder, opt.cartilage,
+                                                  progress=say, sacrum=sacrum),
+            opt.force, say)
+    if name == "mesh":
+        mesh_inputs = [folders["cartilage"] / "cartilage.npz"]
+        if sacrum is not None:
+            mesh_inputs.append(folders["cartilage"] / stages.SACROILIAC_DIR / "gap.npz")
+        return _run_stage(
+            "mesh", outdir, mesh_inputs, _mesh_config(opt.mesh),
+            lambda folder: stages.mesh_stage(folders["cartilage"], folder, opt.mesh,
+                                             progress=say),
+            opt.force, say)
+    if name == "feb":
+        return _run_stage(
+            "feb", outdir, sorted(folders["mesh"].glob("*.npz")),
+            {"scenario_toml": scenario_to_toml(opt.scenario)},
+            lambda folder: stages.feb_stage(folders["mesh"], folder / "model.feb",
+                                            opt.scenario),
+            opt.force, say)
+
+    feb_path = folders["feb"] / "model.feb"
+    try:
+        exe = find_febio(opt.solver.febio)
+    except CargenError as exc:
+        say(f"[solve] skipped: {exc}")
+        return StageResult("solve", "not run", folders["solve"], note=f"not solved: {exc}")
+    solver = SolveOptions(str(exe), opt.solver.timeout, opt.solver.pictures, opt.solver.vtu,
+                          opt.solver.renderer)
+
+    def solve(folder: Path) -> StageOutput:
+        out = stages.solve_stage(feb_path, folder, solver, progress=_solve_progress(say))
+        say(f"[solve] {out.summary['message']}")
+        return out
+
+    return _run_stage(
+        "solve", outdir, [feb_path], {"febio": febio_version(str(exe)) or str(exe),
+                                      "timeout": opt.solver.timeout}, solve, opt.force, say)
 
 
 def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
@@ -187,63 +304,13 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
         Naming the failed stage; earlier stages' outputs are kept.
     """
     opt = options or PipelineOptions()
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    say = progress or (lambda s: log.info(s))
-    res = PipelineResult(outdir)
-    femur, pelvis = Path(femur), Path(pelvis)
-    folders = {k: outdir / v for k, v in STAGES.items()}
-
-    bones = [femur, pelvis] + ([Path(sacrum)] if sacrum is not None else [])
-    for p in bones:
-        if not p.is_file():
-            raise PipelineError("cartilage", f"{p}: file not found", "check the path")
-    config: dict[str, Any] = {"params_toml": params_to_toml(opt.cartilage.params),
-                              "units": opt.cartilage.units}
-    if sacrum is not None:
-        config["gap_params_toml"] = gap_params_to_toml(opt.cartilage.gap_params)
-    res.stages["cartilage"] = _run_stage(
-        "cartilage", outdir, bones, config,
-        lambda folder: stages.cartilage_stage(femur, pelvis, folder, opt.cartilage,
-                                              progress=say, sacrum=sacrum),
-        opt.force, say)
-    if stop_after == "cartilage":
-        return res
-
-    mesh_inputs = [folders["cartilage"] / "cartilage.npz"]
-    if sacrum is not None:
-        mesh_inputs.append(folders["cartilage"] / stages.SACROILIAC_DIR / "gap.npz")
-    res.stages["mesh"] = _run_stage(
-        "mesh", outdir, mesh_inputs, _mesh_config(opt.mesh),
-        lambda folder: stages.mesh_stage(folders["cartilage"], folder, opt.mesh, progress=say),
-        opt.force, say)
-    if stop_after == "mesh":
-        return res
-
-    res.stages["feb"] = _run_stage(
-        "feb", outdir, sorted(folders["mesh"].glob("*.npz")),
-        {"scenario_toml": scenario_to_toml(opt.scenario)},
-        lambda folder: stages.feb_stage(folders["mesh"], folder / "model.feb", opt.scenario),
-        opt.force, say)
-    if stop_after == "feb" or not opt.solve:
-        return res
-    feb_path = folders["feb"] / "model.feb"
-
-    try:
-        exe = find_febio(opt.solver.febio)
-    except CargenError as exc:
-        res.notes.append(f"not solved: {exc}")
-        say(f"[solve] skipped: {exc}")
-        return res
-    solver = SolveOptions(str(exe), opt.solver.timeout, opt.solver.pictures, opt.solver.vtu,
-                          opt.solver.renderer)
-
-    def solve(folder: Path) -> StageOutput:
-        out = stages.solve_stage(feb_path, folder, solver, progress=_solve_progress(say))
-        say(f"[solve] {out.summary['message']}")
-        return out
-
-    res.stages["solve"] = _run_stage(
-        "solve", outdir, [feb_path], {"febio": febio_version(str(exe)) or str(exe),
-                                      "timeout": opt.solver.timeout}, solve, opt.force, say)
+    res = PipelineResult(Path(outdir))
+    for name in stage_names(opt):
+        result = run_stage(name, femur, pelvis, outdir, opt, progress=progress, sacrum=sacrum)
+        if result.status == "not run":
+            res.notes.append(result.note)
+            break
+        res.stages[name] = result
+        if stop_after == name:
+            break
     return res

@@ -23,8 +23,8 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "cargen_fe"
 
 LAYERS = [
-    ("base", {"errors", "_version", "_atomic", "records", "topology", "config", "surface",
-              "part"}),
+    ("base", {"errors", "_version", "_atomic", "_process", "records", "topology", "config",
+              "surface", "part"}),
     ("geometry", {"geometry", "cleaning", "io", "phantom", "render"}),
     ("cartilage", {"cartilage"}),
     ("meshing", {"meshing"}),

@@ -18,12 +18,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .._atomic import staging_dir
 from ..errors import InputError
 from ..io import write_surface
 from ..surface import Surface
@@ -53,8 +53,7 @@ class CartilageDir:
 
 
 def _stage_dir(outdir: Path) -> Path:
-    outdir.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=".staging-", dir=outdir))
+    return staging_dir(outdir)
 
 
 def commit_staged(stage: Path, outdir: Path, names: list[str]) -> list[Path]:

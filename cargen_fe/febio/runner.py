@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._process import die_with_parent_preexec
 from ..errors import FebioNotFoundError, InputError, SolverError
 from ..records import Record
 from .febfile import read_feb_info
@@ -539,7 +540,8 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
     try:
         proc = subprocess.Popen(cmd, cwd=run_dir, stdin=subprocess.DEVNULL,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+                                start_new_session=True,
+                                preexec_fn=die_with_parent_preexec())  # killed with us
     except OSError as exc:
         raise _not_found(f"cannot run FEBio at {exe}: {exc}") from None
 

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .._process import die_with_parent
 from ..errors import MeshingError
 
 __all__ = ["run_in_child"]
@@ -42,6 +43,7 @@ def _start_method() -> str:
 
 def _child_main(func: Callable, args: tuple, kwargs: dict, conn, log_path: str,
                 workdir: str) -> None:
+    die_with_parent()  # a killed parent (a Dask worker lost to kill -9) takes the mesher along
     os.chdir(workdir)  # TetGen writes files such as _skipped.node into the cwd
     faulthandler.disable()  # a C++ abort should leave the mesher's own last words in the log
     fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)

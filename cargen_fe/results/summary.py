@@ -160,7 +160,8 @@ class DomainStats:
 class SurfaceStats:
     """Contact on one surface at one state (MPa, mm^2).
 
-    ``pressure_mean`` is area-weighted over the faces in contact (pressure > 0).
+    ``pressure_mean`` is area-weighted over the faces in contact (pressure > 0) and
+    ``pressure_p95`` the 95th percentile of those faces' pressures.
     ``contact_area_source`` is ``"plot"`` (FEBio's ``contact area``) or ``"faces"`` (sum of
     deformed areas of faces with positive pressure).
     """
@@ -174,12 +175,14 @@ class SurfaceStats:
     contact_area_source: str | None
     faces_in_contact: int
     max_face_id: int | None
+    pressure_p95: float | None = None
 
     def to_dict(self) -> dict:
         return {"surface": self.surface, "articulating": self.articulating,
                 "n_faces": self.n_faces,
                 "contact_pressure": {"max": _r(self.pressure_max),
-                                     "mean": _r(self.pressure_mean), "unit": "MPa",
+                                     "mean": _r(self.pressure_mean),
+                                     "p95": _r(self.pressure_p95), "unit": "MPa",
                                      "max_face_id": self.max_face_id},
                 "contact_area": {"value": _r(self.contact_area), "unit": "mm^2",
                                  "source": self.contact_area_source},
@@ -338,7 +341,7 @@ def _domain_stats(geo: _DomainGeometry, stress: np.ndarray, disp: np.ndarray | N
 
 def _surface_stats(surf: PlotSurface, pressure: np.ndarray | None, area_var: np.ndarray | None,
                    nodes_now: np.ndarray, articulating: bool) -> SurfaceStats:
-    pmax = pmean = area = None
+    pmax = pmean = p95 = area = None
     src = None
     n_contact = 0
     max_face = None
@@ -357,10 +360,11 @@ def _surface_stats(surf: PlotSurface, pressure: np.ndarray | None, area_var: np.
                 w = fa[on]
                 pmean = float(np.sum(p[on] * w) / np.sum(w)) if w.sum() > 0 else float(
                     p[on].mean())
+                p95 = float(np.percentile(p[on], 95.0))
                 if area_var is None:
                     area, src = float(fa[on].sum()), "faces"
             else:
-                pmean = 0.0
+                pmean = p95 = 0.0
                 if area_var is None:
                     area, src = 0.0, "faces"
     if area_var is not None:
@@ -368,7 +372,7 @@ def _surface_stats(surf: PlotSurface, pressure: np.ndarray | None, area_var: np.
     return SurfaceStats(surface=surf.name, articulating=articulating, n_faces=surf.n_faces,
                         pressure_max=pmax, pressure_mean=pmean, contact_area=area,
                         contact_area_source=src, faces_in_contact=n_contact,
-                        max_face_id=max_face)
+                        max_face_id=max_face, pressure_p95=p95)
 
 
 def _match_block(log: LogData, t: float, index: int, n_states: int) -> int | None:

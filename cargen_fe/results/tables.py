@@ -85,6 +85,7 @@ def _state_rows(st: StateSummary) -> Iterator[tuple]:
         for q, v, u in (("articulating", int(s.articulating), ""),
                         ("contact_pressure_max", s.pressure_max, "MPa"),
                         ("contact_pressure_mean", s.pressure_mean, "MPa"),
+                        ("contact_pressure_p95", s.pressure_p95, "MPa"),
                         ("contact_area", s.contact_area, "mm^2"),
                         ("faces_in_contact", s.faces_in_contact, "")):
             yield (*base, q, _fmt(v), u)
