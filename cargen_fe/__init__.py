@@ -16,6 +16,7 @@ True
 from __future__ import annotations
 
 from ._version import __version__
+from .batch import BatchOptions, Cohort, CohortError, load_cohort, run_batch
 from .cartilage.bone_repair import JointRepair, repair_joint_bones
 from .cartilage.gap import GapCartilage, generate_gap_cartilage
 from .cartilage.gap_checks import GapChecks, GapMeasures, gap_checks, gap_measures
@@ -92,18 +93,18 @@ __all__ = [
     "HipParams", "FemoralParams", "AcetabularParams", "ThicknessParams", "JointParams",
     "RepairParams", "InterfaceParams", "BoneMeshParams", "HipMeshOptions",
     "QualityThresholds", "CartilageOptions", "SolveOptions", "PipelineOptions", "override",
-    "load_params", "load_scenario",
+    "load_params", "load_scenario", "BatchOptions", "Cohort", "load_cohort",
     # functions
     "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
     "adapt_bones", "generate_hip_cartilage", "repair_joint_bones", "mesh_hip",
     "quality_report", "write_feb", "validate_feb", "read_feb_parts", "run_febio", "read_xplt",
     "load_results",
     "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
-    "run_pipeline",
+    "run_pipeline", "run_batch",
     # errors
     "CargenError", "InputError", "GeometryError", "CartilageError", "MeshingError",
     "QualityError", "ValidationError", "SolverError", "FebioNotFoundError", "ResultsError",
-    "PipelineError",
+    "PipelineError", "CohortError",
 ]
 # the gap joints (sacroiliac, pubic): values, settings, functions
 __all__ += [

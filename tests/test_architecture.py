@@ -1,12 +1,12 @@
 """The package's layers: no module imports a layer above its own (checked with ``ast``).
 
-    base       errors, _version, _atomic, records, topology, config, surface, part
+    base       errors, _version, _atomic, _process, records, topology, config, surface, part
     geometry   geometry/, cleaning, io, phantom, render
     cartilage  cartilage/
     meshing    meshing/
     febio      febio/
     results    results/
-    stages     stages, pipeline, provenance
+    stages     stages, pipeline, provenance, batch/
     cli        cli/, __main__, the package's __init__ (the public API)
 
 A module may import its own layer and any layer below, at module level or inside a

@@ -117,7 +117,7 @@ def _status(out: Path, sid: str) -> dict:
 def test_cohort_csv_and_toml_read_the_same(cohort, tmp_path):
     c = load_cohort(cohort)
     assert c.ids == ["s1", "s2", "s3", BROKEN]
-    assert c.subjects[0].femur == (cohort.parent / "bones" / "s1_femur.ply").resolve()
+    assert c.subjects[0].femur == cohort.parent.absolute() / "bones" / "s1_femur.ply"
     toml = tmp_path / "cohort.toml"
     bones = cohort.parent / "bones"
     toml.write_text(

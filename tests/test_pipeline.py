@@ -106,3 +106,60 @@ def test_demo_solves_with_febio(tmp_path, capsys):
     data = json.loads(capsys.readouterr().out)
     assert rc == 0, data["stages"].get("solve")
     assert data["stages"]["solve"]["summary"]["status"] == "normal"
+
+
+@pytest.fixture()
+def coarse_bones(tmp_path):
+    ph = phantom(5.0)
+    return (write_surface(tmp_path / "femur.ply", ph.femur),
+            write_surface(tmp_path / "pelvis.ply", ph.pelvis))
+
+
+def test_run_stage_needs_a_finished_stage_before_it(tmp_path, coarse_bones):
+    from cargen_fe.pipeline import run_stage
+
+    out = tmp_path / "out"
+    assert run_stage("cartilage", *coarse_bones, out).status == "ran"
+    assert run_stage("cartilage", *coarse_bones, out).status == "skipped"
+    (out / "1_cartilage" / "provenance.json").unlink()  # as if killed before the record
+    with pytest.raises(PipelineError, match="has not finished"):
+        run_stage("mesh", *coarse_bones, out)
+    assert not (out / "2_mesh").exists()
+    with pytest.raises(ValueError, match="unknown stage"):
+        run_stage("paint", *coarse_bones, out)
+
+
+def test_a_half_written_stage_is_redone(tmp_path, coarse_bones, monkeypatch):
+    """A stage cut short (no provenance, a truncated file, temporaries of atomic writes)
+    is never trusted: it is redone and the temporaries are cleared."""
+    out = tmp_path / "out"
+    first = run_pipeline(*coarse_bones, out, PipelineOptions())
+    mesh = out / "2_mesh"
+    npz = mesh / "femur_bone.npz"
+    good = npz.read_bytes()
+    (mesh / "provenance.json").unlink()
+    npz.write_bytes(good[: len(good) // 2])
+    (mesh / ".femur_bone.abcd1234.tmp.vtu").write_bytes(b"half")
+    (mesh / "histograms" / ".femur_bone_min_dihedral.abcd_234.tmp.png").write_bytes(b"")
+    (mesh / ".staging-x1y2").mkdir()
+    again = run_pipeline(*coarse_bones, out, PipelineOptions())
+    assert [s.status for s in again.stages.values()] == ["skipped", "ran", "skipped"]
+    assert npz.read_bytes() == good  # deterministic, so the model stays valid
+    assert not [p for p in mesh.rglob(".*")]
+    assert again.stages["mesh"].summary["quality"] == first.stages["mesh"].summary["quality"]
+
+    # killed while running (any BaseException): the old record is gone, nothing looks done
+    import cargen_fe.pipeline as pl
+
+    def killed(*a, **k):
+        (mesh / "femur_bone.npz").write_bytes(b"partial")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pl.stages, "mesh_stage", killed)
+    with pytest.raises(KeyboardInterrupt):
+        run_pipeline(*coarse_bones, out, PipelineOptions(force=True))
+    assert not (mesh / "provenance.json").exists()
+    monkeypatch.undo()
+    with pytest.raises(PipelineError, match="has not finished"):
+        pl.run_stage("feb", *coarse_bones, out)
+    assert run_pipeline(*coarse_bones, out, PipelineOptions()).stages["mesh"].status == "ran"

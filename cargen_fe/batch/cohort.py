@@ -238,7 +238,8 @@ def _subject(where: str, row: dict[str, Any], base: Path, problems: list[str]
             files[col] = None
             continue
         p = Path(os.path.expanduser(str(value)))
-        p = (p if p.is_absolute() else base / p).resolve()
+        # absolute, links not resolved: workers see the same paths, not the same links
+        p = Path(os.path.abspath(p if p.is_absolute() else base / p))
         files[col] = p
         if not p.is_file():
             problems.append(f"{label}: {col} file {value!r} not found ({p})")
@@ -310,7 +311,7 @@ def load_cohort(path: str | os.PathLike[str]) -> Cohort:
     missing = [c for c in _REQUIRED if c not in columns]
     if rows and missing:
         problems.append(f"no {', '.join(repr(c) for c in missing)} column")
-    base = p.resolve().parent
+    base = Path(os.path.abspath(p)).parent
     subjects = [] if missing else [_subject(w, r, base, problems) for w, r in rows]
     first: dict[str, str] = {}
     for s in subjects:
@@ -323,7 +324,7 @@ def load_cohort(path: str | os.PathLike[str]) -> Cohort:
             first[key] = s.where
     if problems:
         raise CohortError(str(p), problems)
-    return Cohort(p.resolve(), tuple(s for s in subjects if s is not None))
+    return Cohort(Path(os.path.abspath(p)), tuple(s for s in subjects if s is not None))
 
 
 # ----------------------------------------------------------------------------- options

@@ -342,7 +342,7 @@ def run_batch(cohort: Cohort | str | os.PathLike[str], outdir: str | os.PathLike
     if not isinstance(cohort, Cohort):
         cohort = load_cohort(cohort)
     per_subject = cohort_options(cohort, opt.pipeline)
-    out = Path(outdir).resolve()
+    out = Path(os.path.abspath(outdir))
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
     if out.is_dir() and cohort.path is not None and cohort.path.parent == out and (
