@@ -309,7 +309,10 @@ def test_worker_killed_in_the_mesh_stage(cohort, client, local_run, tmp_path):
         assert not (mesh / "provenance.json").exists()
         import psutil
 
-        children = [c.pid for c in psutil.Process(start["pid"]).children(recursive=True)]
+        try:
+            children = [c.pid for c in psutil.Process(start["pid"]).children(recursive=True)]
+        except psutil.NoSuchProcess:
+            children = []
         os.kill(start["pid"], signal.SIGKILL)
         th.join(TIMEOUT)
         assert not th.is_alive() and "error" not in result, result.get("error")
@@ -422,8 +425,9 @@ def test_distributed_cluster_as_a_user_runs_it(cohort, local_run, tmp_path):
         pytest.skip("the 'dask' command is not installed beside this Python")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port),
-                   "--no-dashboard", log=tmp_path / "scheduler.log")]
+    sched_file = tmp_path / "scheduler.json"
+    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                   "--scheduler-file", str(sched_file), log=tmp_path / "scheduler.log")]
     try:
         for i in range(2):
             procs.append(_dask("worker", address, "--nthreads", "1", "--nworkers", "1",
@@ -450,6 +454,13 @@ def test_distributed_cluster_as_a_user_runs_it(cohort, local_run, tmp_path):
                 assert (_sha(out / r["id"] / "3_feb" / "model.feb")
                         == _sha(ref / r["id"] / "3_feb" / "model.feb"))
         assert len(workers) == 2  # both workers took subjects
+        # the same cluster by its scheduler file: everything finished is skipped
+        again = subprocess.run([sys.executable, "-m", "cargen_fe", "batch", str(cohort), "-o",
+                                str(out), "--scheduler", str(sched_file), "-q"],
+                               capture_output=True, text=True, timeout=TIMEOUT)
+        assert again.returncode == 1, again.stderr[-3000:]
+        for sid in PHANTOMS:
+            assert [s["status"] for s in _status(out, sid)["stages"]] == ["skipped"] * 3
     finally:
         _stop(procs)
     assert all(p.poll() is not None for p in procs)

@@ -16,11 +16,15 @@ from cargen_fe.pipeline import PipelineOptions, run_pipeline
 from cargen_fe.stages import CartilageOptions
 
 
+def _bone_files(folder, edge):
+    ph = phantom(edge)
+    return (write_surface(folder / "femur.ply", ph.femur),
+            write_surface(folder / "pelvis.ply", ph.pelvis))
+
+
 @pytest.fixture()
 def bones(tmp_path):
-    ph = phantom(2.5)
-    return (write_surface(tmp_path / "femur.ply", ph.femur),
-            write_surface(tmp_path / "pelvis.ply", ph.pelvis))
+    return _bone_files(tmp_path, 2.5)
 
 
 def test_pipeline_end_to_end_and_resume(tmp_path, bones):
@@ -110,9 +114,7 @@ def test_demo_solves_with_febio(tmp_path, capsys):
 
 @pytest.fixture()
 def coarse_bones(tmp_path):
-    ph = phantom(5.0)
-    return (write_surface(tmp_path / "femur.ply", ph.femur),
-            write_surface(tmp_path / "pelvis.ply", ph.pelvis))
+    return _bone_files(tmp_path, 5.0)
 
 
 def test_run_stage_needs_a_finished_stage_before_it(tmp_path, coarse_bones):

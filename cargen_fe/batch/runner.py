@@ -46,7 +46,7 @@ from .._version import __version__
 from ..errors import FebioNotFoundError, InputError
 from ..pipeline import PipelineOptions, stage_names
 from ..records import jsonable
-from .cohort import RESERVED_NAMES, Cohort, cohort_options, load_cohort
+from .cohort import RESERVED_NAMES, Cohort, Subject, cohort_options, load_cohort
 from .picture import cohort_picture
 from .progress import CohortProgress
 from .table import BATCH_FILE, cohort_rows, write_subject_status, write_table
@@ -242,7 +242,7 @@ def _check_workers(conn: _Connection, cohort: Cohort, outdir: Path, options: Pip
                                  f"FEBio, e.g. {w}: {why}")
 
 
-def _subject_outcome(sid: str, chain: list[Future], names: list[str]
+def _subject_outcome(chain: list[Future], names: list[str]
                      ) -> tuple[str, list[dict[str, Any]]]:
     """The status and stage records of a subject whose last task is done."""
     from distributed import KilledWorker
@@ -297,6 +297,58 @@ def _status_doc(sid: str, status: str, records: list[dict[str, Any]],
             "failed_stage": bad["stage"] if bad else None, "finished": time.time()}
 
 
+def _submit(conn: _Connection, subject: Subject, options: PipelineOptions, out: Path, run: str,
+            retries: int) -> list[Future]:
+    """Submit the stage tasks of one subject, each depending on the one before."""
+    from dask.base import tokenize
+
+    folder = out / subject.id
+    write_subject_status(folder, {"id": subject.id, "status": "pending", "stages": [],
+                                  "run": run})
+    token = tokenize(str(out), jsonable(subject), repr(options), __version__)[:10]
+    chain: list[Future] = []
+    prev: Future | None = None
+    for stage in stage_names(options):
+        prev = conn.client.submit(
+            stage_task, stage, subject.id, str(subject.femur), str(subject.pelvis),
+            str(folder), options, run, conn.febio_threads, prev,
+            key=f"cargen-{stage}-{subject.id}-{token}", retries=retries)
+        chain.append(prev)
+    return chain
+
+
+def _wait(chains: dict[str, list[Future]], names: dict[str, list[str]], out: Path,
+          state: CohortProgress, events: queue.Queue[dict[str, Any]], say: Progress,
+          on_state: Callable[[CohortProgress], None] | None) -> None:
+    """Follow the tasks until every subject is done; record each subject as it finishes."""
+
+    def drain() -> None:
+        while True:
+            try:
+                msg = events.get_nowait()
+            except queue.Empty:
+                return
+            for line in state.on_event(msg):
+                say(line)
+
+    pending = dict(chains)
+    shown = 0.0
+    while pending:
+        drain()
+        for sid in [s for s, ch in pending.items() if ch[-1].done()]:
+            drain()
+            status, records = _subject_outcome(pending.pop(sid), names[sid])
+            write_subject_status(out / sid, _status_doc(sid, status, records,
+                                                        state.attempts))
+            say(state.on_subject(sid, status, records))
+        now = time.monotonic()
+        if on_state is not None and (now - shown >= 0.5 or not pending):
+            on_state(state)
+            shown = now
+        if pending:
+            time.sleep(0.2)
+
+
 def run_batch(cohort: Cohort | str | os.PathLike[str], outdir: str | os.PathLike[str],
               options: BatchOptions | PipelineOptions | None = None,
               client: Client | None = None, *, progress: Progress | None = None,
@@ -348,8 +400,6 @@ def run_batch(cohort: Cohort | str | os.PathLike[str], outdir: str | os.PathLike
     if out.is_dir() and cohort.path is not None and cohort.path.parent == out and (
             cohort.path.name in RESERVED_NAMES):
         raise InputError(f"{cohort.path}: the cohort file would be overwritten by the table")
-    from dask.base import tokenize
-
     with _connect(opt, client) as conn:
         say(f"running {len(cohort)} subjects on {conn.description}")
         if conn.dashboard:
@@ -361,65 +411,29 @@ def run_batch(cohort: Cohort | str | os.PathLike[str], outdir: str | os.PathLike
             "cohort": cohort.path, "subjects": cohort.ids, "started": time.time(),
             "cargen_fe": __version__, "solve": opt.pipeline.solve, "run": run_id,
             "cluster": conn.description}), indent=2))
-        chains: dict[str, list[Future]] = {}
-        names: dict[str, list[str]] = {}
-        for subject, sopt in zip(cohort.subjects, per_subject, strict=True):
-            folder = out / subject.id
-            write_subject_status(folder, {"id": subject.id, "status": "pending",
-                                          "stages": [], "run": run_id})
-            token = tokenize(str(out), jsonable(subject), repr(sopt), __version__)[:10]
-            names[subject.id] = stage_names(sopt)
-            prev: Future | None = None
-            chain = []
-            for stage in names[subject.id]:
-                prev = conn.client.submit(
-                    stage_task, stage, subject.id, str(subject.femur), str(subject.pelvis),
-                    str(folder), sopt, run_id, conn.febio_threads, prev,
-                    key=f"cargen-{stage}-{subject.id}-{token}", retries=opt.retries)
-                chain.append(prev)
-            chains[subject.id] = chain
         state = CohortProgress(cohort.ids, slots=conn.slots)
+        chains: dict[str, list[Future]] = {}
+        names = {s.id: stage_names(o) for s, o in zip(cohort.subjects, per_subject,
+                                                     strict=True)}
         events: queue.Queue[dict[str, Any]] = queue.Queue()
 
-        def on_event(event: tuple[float, Any]) -> None:
+        def on_event(event: tuple[float, Any]) -> None:  # in the client's event loop
             msg = event[1]
             if isinstance(msg, dict) and msg.get("run") == run_id:
                 events.put(msg)
 
         conn.client.subscribe_topic(TOPIC, on_event)
-
-        def drain() -> None:
-            while True:
-                try:
-                    msg = events.get_nowait()
-                except queue.Empty:
-                    return
-                for line in state.on_event(msg):
-                    say(line)
-
-        pending = dict(chains)
         try:
-            shown = 0.0
-            while pending:
-                drain()
-                for sid in [s for s, ch in pending.items() if ch[-1].done()]:
-                    drain()
-                    status, records = _subject_outcome(sid, pending.pop(sid), names[sid])
-                    write_subject_status(out / sid, _status_doc(sid, status, records,
-                                                                state.attempts))
-                    say(state.on_subject(sid, status, records))
-                now = time.monotonic()
-                if on_state is not None and now - shown >= 0.5:
-                    on_state(state)
-                    shown = now
-                if pending:
-                    time.sleep(0.2)
+            for subject, sopt in zip(cohort.subjects, per_subject, strict=True):
+                chains[subject.id] = _submit(conn, subject, sopt, out, run_id, opt.retries)
+            _wait(chains, names, out, state, events, say, on_state)
         except KeyboardInterrupt:
             say("interrupted: cancelling the tasks ...")
-            partial = {sid: _finished_records(ch) for sid, ch in pending.items()}
+            unfinished = {sid: _finished_records(chains.get(sid, []))
+                          for sid in cohort.ids if sid not in state.status}
             with contextlib.suppress(Exception):
                 conn.client.cancel([f for ch in chains.values() for f in ch], force=True)
-            for sid, records in partial.items():
+            for sid, records in unfinished.items():
                 write_subject_status(out / sid, _status_doc(sid, "interrupted", records,
                                                             state.attempts))
             rebuild_report(out)
@@ -430,8 +444,6 @@ def run_batch(cohort: Cohort | str | os.PathLike[str], outdir: str | os.PathLike
             for ch in chains.values():
                 for f in ch:
                     f.release()
-        if on_state is not None:
-            on_state(state)
     return rebuild_report(out)
 
 
