@@ -211,8 +211,9 @@ def test_progress_line():
     line = p.on_subject("b", "ok", [{"stage": "cartilage", "status": "ran", "seconds": 20.0}],
                         now=130.0)
     assert line.startswith("b: ok") and "1/3 done" in line
+    p.on_event({"id": "a", "stage": "mesh", "event": "progress", "line": "[mesh] femur_bone"})
     text = p.line(now=130.0)
-    assert "1/3 done, 0 failed, 1 running" in text and "a: mesh 0:10" in text
+    assert "1/3 done, 0 failed, 1 running" in text and "a: mesh 0:10 (femur_bone)" in text
     assert "left ~0:15" in text  # (2 left x 20 s - 10 s done) / 2 slots
     assert len(p.line(now=130.0, width=30)) == 30
     assert format_seconds(3725) == "1:02:05"

@@ -47,6 +47,7 @@ class CohortProgress:
     running: dict[str, tuple[str, float]] = field(default_factory=dict)  # id -> stage, since
     attempts: dict[tuple[str, str], int] = field(default_factory=dict)
     worked: list[float] = field(default_factory=list)  # seconds of subjects that ran stages
+    notes: dict[str, str] = field(default_factory=dict)  # id -> last progress line
 
     @property
     def done(self) -> int:
@@ -66,18 +67,23 @@ class CohortProgress:
         if sid in self.status:
             return []
         lines = []
-        if msg.get("event") == "log":
+        if msg.get("event") == "progress":
+            if sid in self.running:
+                self.notes[sid] = str(msg.get("line", "")).split("] ", 1)[-1].strip()
+        elif msg.get("event") == "log":
             lines.append(f"{sid}: {stage}: {msg.get('level', '').lower()}: "
                          f"{msg.get('message')}")
         elif msg.get("event") == "start":
             n = self.attempts.get((sid, stage), 0) + 1
             self.attempts[(sid, stage)] = n
             self.running[sid] = (stage, float(msg.get("time", time.time())))
+            self.notes.pop(sid, None)
             if n > 1:
                 lines.append(f"{sid}: {stage} started again (attempt {n}) on "
                              f"{msg.get('worker')}")
         elif msg.get("event") == "end" and self.running.get(sid, ("",))[0] == stage:
             self.running.pop(sid, None)
+            self.notes.pop(sid, None)
         return lines
 
     def on_subject(self, sid: str, status: str, records: list[dict[str, Any]],
@@ -85,6 +91,7 @@ class CohortProgress:
         """Record a finished subject; return its line."""
         self.status[sid] = status
         self.running.pop(sid, None)
+        self.notes.pop(sid, None)
         ran = [r for r in records if r.get("status") == "ran" or r.get("status") == "failed"]
         if ran:
             self.worked.append(sum(float(r.get("seconds", 0.0)) for r in records))
@@ -119,6 +126,8 @@ class CohortProgress:
         now = time.time() if now is None else now
         text = f"[batch] {self.counts(now)}"
         if self.running:
-            text += " | " + ", ".join(f"{sid}: {stage} {format_seconds(now - since)}"
-                                      for sid, (stage, since) in sorted(self.running.items()))
+            text += " | " + ", ".join(
+                f"{sid}: {stage} {format_seconds(now - since)}"
+                + (f" ({self.notes[sid]})" if self.notes.get(sid) else "")
+                for sid, (stage, since) in sorted(self.running.items()))
         return text if len(text) <= width else text[: max(0, width - 3)] + "..."

@@ -337,7 +337,10 @@ def _wait(chains: dict[str, list[Future]], names: dict[str, list[str]], out: Pat
         drain()
         for sid in [s for s, ch in pending.items() if ch[-1].done()]:
             drain()
-            status, records = _subject_outcome(pending.pop(sid), names[sid])
+            chain = pending.pop(sid)
+            status, records = _subject_outcome(chain, names[sid])
+            for f in chain:  # the results are here: a lost worker cannot cost them now
+                f.release()
             write_subject_status(out / sid, _status_doc(sid, status, records,
                                                         state.attempts))
             say(state.on_subject(sid, status, records))
@@ -401,7 +404,8 @@ def run_batch(cohort: Cohort | str | os.PathLike[str], outdir: str | os.PathLike
             cohort.path.name in RESERVED_NAMES):
         raise InputError(f"{cohort.path}: the cohort file would be overwritten by the table")
     with _connect(opt, client) as conn:
-        say(f"running {len(cohort)} subjects on {conn.description}")
+        say(f"running {len(cohort)} subject{'s' if len(cohort) != 1 else ''} on "
+            f"{conn.description}")
         if conn.dashboard:
             say(f"Dask dashboard: {conn.dashboard}")
         _check_workers(conn, cohort, out, opt.pipeline, say)

@@ -14,7 +14,8 @@ Failures are split by what a retry can change:
   ``allowed-failures`` for workers that died while running it).
 
 Each task reports ``start`` and ``end`` events to the client (Dask's structured events,
-topic :data:`TOPIC`) with the worker's address and process id.
+topic :data:`TOPIC`) with the worker's address and process id, its progress lines
+(``progress``, e.g. FEBio's time) and its warnings (``log``).
 """
 
 from __future__ import annotations
@@ -168,7 +169,9 @@ def stage_task(stage: str, subject: str, femur: str, pelvis: str, folder: str,
     t0 = time.perf_counter()
     try:
         with _warnings_to_client(run, subject, stage):
-            res = run_stage(stage, Path(femur), Path(pelvis), Path(folder), options)
+            res = run_stage(stage, Path(femur), Path(pelvis), Path(folder), options,
+                            progress=lambda line: _event(run, subject, stage, "progress",
+                                                         line=line))
     except PipelineError as exc:
         cause = exc.__cause__
         message = str(cause) if cause is not None else str(exc).split(": ", 1)[-1]
