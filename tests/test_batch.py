@@ -136,11 +136,14 @@ def test_cohort_csv_and_toml_read_the_same(cohort, tmp_path):
 def test_subject_options_are_layered(tmp_path, cohort):
     """Command options, then the subject's params file, then its own columns."""
     bones = cohort.parent / "bones"
-    (tmp_path / "p.toml").write_text("[femoral]\ndelta = 5.0\ntrim_width = 2.0\n")
+    (tmp_path / "p.toml").write_text("[femoral]\ndelta = 5.0\ntrim_width = 2.0\n"
+                                     "[sacroiliac]\ndelta = 5.5\n")
     (tmp_path / "c.csv").write_text(
-        "id,femur,pelvis,params,femoral.trim_width,load.displacement,backend\n"
-        f"a,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,p.toml,3.5,0.25,ftetwild\n"
-        f"b,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,,,,\n")
+        "id,femur,pelvis,sacrum,params,femoral.trim_width,load.displacement,backend,"
+        "sacroiliac.trim_width\n"
+        f"a,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,{bones}/s2_pelvis.ply,p.toml,3.5,0.25,"
+        "ftetwild,0.5\n"
+        f"b,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,,,,,,\n")
     c = load_cohort(tmp_path / "c.csv")
     from cargen_fe.cartilage.params import HipParams
     from cargen_fe.config import override
@@ -153,6 +156,9 @@ def test_subject_options_are_layered(tmp_path, cohort):
     assert a.cartilage.params.femoral.trim_width == 3.5     # its column wins over its file
     assert a.cartilage.params.acetabular.delta == 3.0       # the command's value stays
     assert a.scenario.load.displacement == 0.25 and a.mesh.backend == "ftetwild"
+    assert a.cartilage.gap_params.sacroiliac.delta == 5.5  # the file's [sacroiliac] table
+    assert a.cartilage.gap_params.sacroiliac.trim_width == 0.5
+    assert c.subjects[0].sacrum == bones / "s2_pelvis.ply" and c.subjects[1].sacrum is None
     assert b == base
 
 

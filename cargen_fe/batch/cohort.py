@@ -22,13 +22,16 @@ column             meaning
 ``id``             the subject's name and folder (``OUTDIR/<id>/``): letters, digits, ``._-``
 ``femur``          femur surface file (required)
 ``pelvis``         hemipelvis surface file (required)
-``params``         a cartilage parameter TOML (applied over the command's parameters)
+``sacrum``         sacrum surface file (as ``run --sacrum``: the sacroiliac layer too)
+``params``         a parameter TOML (applied over the command's parameters; hip tables and
+                   ``[sacroiliac]``)
 ``scenario``       a scenario TOML (applied over the command's scenario)
 ``units``          ``auto``, ``mm``, ``cm`` or ``m`` (as ``run --units``)
 ``backend``        ``tetgen`` or ``ftetwild`` (as ``run --backend``)
 ``layers``         cartilage element layers (as ``run --layers``)
 ``cartilage_cell`` ``penta6`` or ``tet4`` (as ``run --cartilage-cell``)
-``SECTION.KEY``    one parameter or scenario value (as ``run --set``), e.g. ``femoral.delta``
+``SECTION.KEY``    one parameter or scenario value (as ``run --set``), e.g. ``femoral.delta``,
+                   ``sacroiliac.delta``, ``load.displacement``
 =================  ==========================================================================
 
 Relative paths are relative to the cohort file's folder. Every problem of the file (missing
@@ -48,8 +51,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from ..cartilage.gap_params import GAP_SECTIONS, GapParams, load_gap_params
 from ..cartilage.params import SECTIONS as PARAM_SECTIONS
-from ..cartilage.params import HipParams, load_params
+from ..cartilage.params import HipParams
 from ..config import load_toml_overrides, override, sections
 from ..errors import CargenError, InputError
 from ..febio.scenario import Scenario
@@ -65,10 +69,10 @@ __all__ = ["Subject", "Cohort", "CohortError", "load_cohort", "subject_options",
            "cohort_options", "COLUMNS", "RESERVED_NAMES"]
 
 #: The named columns (``SECTION.KEY`` override columns come on top).
-COLUMNS = ("id", "femur", "pelvis", "params", "scenario", "units", "backend", "layers",
-           "cartilage_cell")
+COLUMNS = ("id", "femur", "pelvis", "sacrum", "params", "scenario", "units", "backend",
+           "layers", "cartilage_cell")
 _REQUIRED = ("id", "femur", "pelvis")
-_FILES = ("femur", "pelvis", "params", "scenario")
+_FILES = ("femur", "pelvis", "sacrum", "params", "scenario")
 _CHOICES = {"units": ("auto", "mm", "cm", "m"), "backend": ("tetgen", "ftetwild"),
             "cartilage_cell": ("penta6", "tet4")}
 #: Names in ``OUTDIR`` that are not subject folders.
@@ -95,6 +99,8 @@ class Subject(Record):
     ----------
     id : str
     femur, pelvis : Path
+    sacrum : Path or None
+        With a sacrum the subject also gets the sacroiliac layer (``run --sacrum``).
     params, scenario : Path or None
         TOML files applied over the command's parameters / scenario.
     units, backend, cartilage_cell : str or None
@@ -108,6 +114,7 @@ class Subject(Record):
     id: str
     femur: Path
     pelvis: Path
+    sacrum: Path | None = None
     params: Path | None = None
     scenario: Path | None = None
     units: str | None = None
@@ -205,11 +212,13 @@ def _check_override(key: str, value: Any) -> str | None:
     try:
         if section in PARAM_SECTIONS:
             override(HipParams(), {key: value}, what="parameter")
+        elif section in GAP_SECTIONS:
+            override(GapParams(), {key: value}, what="parameter")
         elif section in _SCENARIO_SECTIONS:
             override(Scenario(), {key: value}, what="scenario")
         else:
             return (f"column {key!r}: unknown section {section!r} (parameter sections "
-                    f"{', '.join(PARAM_SECTIONS)}; scenario sections "
+                    f"{', '.join((*PARAM_SECTIONS, *GAP_SECTIONS))}; scenario sections "
                     f"{', '.join(_SCENARIO_SECTIONS)})")
     except InputError as exc:
         return str(exc)
@@ -247,7 +256,7 @@ def _subject(where: str, row: dict[str, Any], base: Path, problems: list[str]
             problems.append(f"{label}: {col} file {p} is empty")
         elif col == "params":
             try:
-                load_params(p)
+                _params_file(p, HipParams(), GapParams())
             except CargenError as exc:
                 problems.append(f"{label}: params: {exc}")
         elif col == "scenario":
@@ -282,9 +291,9 @@ def _subject(where: str, row: dict[str, Any], base: Path, problems: list[str]
     if len(problems) > n0:
         return None
     assert files["femur"] is not None and files["pelvis"] is not None
-    return Subject(sid, files["femur"], files["pelvis"], files["params"], files["scenario"],
-                   choices["units"], choices["backend"], layers, choices["cartilage_cell"],
-                   tuple(overrides), where)
+    return Subject(sid, files["femur"], files["pelvis"], files["sacrum"], files["params"],
+                   files["scenario"], choices["units"], choices["backend"], layers,
+                   choices["cartilage_cell"], tuple(overrides), where)
 
 
 def load_cohort(path: str | os.PathLike[str]) -> Cohort:
@@ -304,9 +313,7 @@ def load_cohort(path: str | os.PathLike[str]) -> Cohort:
         problems.append("no subjects")
     unknown = [c for c in columns if c not in COLUMNS and "." not in c]
     for c in unknown:
-        hint = (" (this version models the hip only; the sacrum is not used)"
-                if c == "sacrum" else "")
-        problems.append(f"column {c!r}: unknown{hint}; columns are {', '.join(COLUMNS)} and "
+        problems.append(f"column {c!r}: unknown; columns are {', '.join(COLUMNS)} and "
                         "SECTION.KEY values such as femoral.delta or load.displacement")
     missing = [c for c in _REQUIRED if c not in columns]
     if rows and missing:
@@ -328,26 +335,40 @@ def load_cohort(path: str | os.PathLike[str]) -> Cohort:
 
 
 # ----------------------------------------------------------------------------- options
+def _params_file(path: Path, hip: HipParams, gap: GapParams) -> tuple[HipParams, GapParams]:
+    """A parameter TOML (hip tables, ``[sacroiliac]``/``[pubic]``) applied over ``hip`` and
+    ``gap``."""
+    values = {k: v for k, v in load_toml_overrides(path).items()
+              if k.split(".", 1)[0] not in GAP_SECTIONS}
+    try:
+        hip = override(hip, values, what="parameter")
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+    return hip, load_gap_params(path, base=gap)
+
+
 def subject_options(subject: Subject, base: PipelineOptions) -> PipelineOptions:
     """The pipeline options of one subject.
 
     Layered from the command's options (``base``: defaults, ``--params``, ``--set`` and the
     named flags), then the subject's ``params`` / ``scenario`` files, then its own columns.
     """
-    params = base.cartilage.params
+    params, gap = base.cartilage.params, base.cartilage.gap_params
     if subject.params is not None:
-        params = load_params(subject.params, base=params)
+        params, gap = _params_file(subject.params, params, gap)
     scenario = base.scenario
     if subject.scenario is not None:
         scenario = override(scenario, load_toml_overrides(subject.scenario),
                             what=f"scenario {subject.scenario}")
-    own = dict(subject.overrides)
-    params = override(params, {k: v for k, v in own.items()
-                               if k.split(".", 1)[0] in PARAM_SECTIONS}, what="parameter")
-    scenario = override(scenario, {k: v for k, v in own.items()
-                                   if k.split(".", 1)[0] not in PARAM_SECTIONS},
-                        what="scenario")
-    cartilage = replace(base.cartilage, params=params,
+    own: dict[str, dict[str, Any]] = {"hip": {}, "gap": {}, "scenario": {}}
+    for k, v in subject.overrides:
+        section = k.split(".", 1)[0]
+        own["hip" if section in PARAM_SECTIONS else "gap" if section in GAP_SECTIONS
+            else "scenario"][k] = v
+    params = override(params, own["hip"], what="parameter")
+    gap = override(gap, own["gap"], what="parameter")
+    scenario = override(scenario, own["scenario"], what="scenario")
+    cartilage = replace(base.cartilage, params=params, gap_params=gap,
                         units=subject.units or base.cartilage.units)
     mesh = base.mesh
     if subject.backend is not None:

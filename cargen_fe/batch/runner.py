@@ -218,7 +218,7 @@ def _check_workers(conn: _Connection, cohort: Cohort, outdir: Path, options: Pip
     while not where.exists() and where.parent != where:
         where = where.parent  # OUTDIR is made later: its nearest existing folder
     paths = sorted({str(p) for s in cohort.subjects[:3] for p in (s.femur, s.pelvis)}
-                   | {str(where)})
+                   | {str(where)})  # a few: they show whether the file system is shared
     try:
         found = conn.client.run(worker_check, paths, options.solver.febio, options.solve)
     except Exception as exc:  # a worker that cannot answer: the tasks will say more
@@ -310,7 +310,8 @@ def _submit(conn: _Connection, subject: Subject, options: PipelineOptions, out: 
     prev: Future | None = None
     for stage in stage_names(options):
         prev = conn.client.submit(
-            stage_task, stage, subject.id, str(subject.femur), str(subject.pelvis),
+            stage_task, stage, subject.id, (str(subject.femur), str(subject.pelvis),
+                                            str(subject.sacrum) if subject.sacrum else None),
             str(folder), options, run, conn.febio_threads, prev,
             key=f"cargen-{stage}-{subject.id}-{token}", retries=retries)
         chain.append(prev)

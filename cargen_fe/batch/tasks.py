@@ -28,7 +28,6 @@ import socket
 import threading
 import time
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 from ..errors import CargenError, PipelineError
@@ -126,7 +125,7 @@ def _allow_children() -> None:
         proc._config["daemon"] = False  # type: ignore[attr-defined]
 
 
-def stage_task(stage: str, subject: str, femur: str, pelvis: str, folder: str,
+def stage_task(stage: str, subject: str, bones: tuple[str, str, str | None], folder: str,
                options: PipelineOptions, run: str, febio_threads: int | None,
                previous: list[dict[str, Any]] | None) -> list[dict[str, Any]]:
     """Run one stage of one subject; return the subject's stage records so far.
@@ -137,8 +136,8 @@ def stage_task(stage: str, subject: str, femur: str, pelvis: str, folder: str,
         ``cartilage``, ``mesh``, ``feb`` or ``solve``.
     subject : str
         The subject's id (for events).
-    femur, pelvis : str
-        Bone files (absolute paths, visible to the worker).
+    bones : (str, str, str or None)
+        The femur, pelvis and (or None) sacrum files (absolute paths the worker sees).
     folder : str
         The subject's output folder (``OUTDIR/<id>``).
     options : PipelineOptions
@@ -169,7 +168,7 @@ def stage_task(stage: str, subject: str, femur: str, pelvis: str, folder: str,
     t0 = time.perf_counter()
     try:
         with _warnings_to_client(run, subject, stage):
-            res = run_stage(stage, Path(femur), Path(pelvis), Path(folder), options,
+            res = run_stage(stage, bones[0], bones[1], folder, options, sacrum=bones[2],
                             progress=lambda line: _event(run, subject, stage, "progress",
                                                          line=line))
     except PipelineError as exc:

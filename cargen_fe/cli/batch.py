@@ -22,8 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "and cohort.png. Exit code 0: every subject ok; 1: some failed (the table says "
         "which); 2: a bad cohort or usage (nothing started).")
     p.add_argument("cohort", type=Path, nargs="?",
-                   help="CSV or TOML: id,femur,pelvis and optional params, scenario, units, "
-                        "backend, layers, cartilage_cell and SECTION.KEY columns; relative "
+                   help="CSV or TOML: id,femur,pelvis and optional sacrum, params, scenario, "
+                        "units, backend, layers, cartilage_cell and SECTION.KEY columns; relative "
                         "paths are relative to the cohort file (see README, 'Cohorts')")
     p.add_argument("-o", "--output", type=Path, metavar="OUTDIR")
     p.add_argument("--report", type=Path, metavar="OUTDIR",
