@@ -9,13 +9,18 @@ call to the end (cluster start and stop included) and without the cluster start.
 
 Run: python benchmarks/bench_batch.py [--repeat N] [--workdir DIR]
 Target (issue 10): batch of 2 <= 1.3 x one alone. The machine is shared: the load average
-is printed before and after each measurement; measure when it is below 1.5.
+is printed before and after each measurement; measure when it is below 1.5. The CPU time
+(user + sys of every process involved, from ``getrusage(RUSAGE_CHILDREN)``) is printed too:
+it does not depend on the load, so CPU per subject in the batch against alone shows the
+overhead of the cohort runner, and CPU / wall of the subject alone how many cores one
+subject keeps busy (near 1: two subjects fit on two idle cores side by side).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -36,6 +41,15 @@ print(time.perf_counter() - t0, *(f"{k}={v.seconds:.1f}" for k, v in res.stages.
 
 def load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def cpu() -> float:
+    """CPU seconds of this process and of all its finished descendants."""
+    t = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        r = resource.getrusage(who)
+        t += r.ru_utime + r.ru_stime
+    return t
 
 
 def alone(out: Path, threads: str | None) -> tuple[float, str]:
@@ -99,11 +113,13 @@ def main() -> int:
         for name, run in (("alone, 1 thread", lambda: alone(work / "alone1", "1")),
                           ("alone, default threads", lambda: alone(work / "alone", None)),
                           ("batch of 2 on 2 workers", lambda: batch(work / "batch", 2))):
-            before = load()
+            before, c0 = load(), cpu()
             seconds, detail = run()
-            print(f"[{k + 1}] {name:<26}{seconds:7.1f} s  (load {before} -> {load()})  "
-                  f"{detail}")
+            used = cpu() - c0
+            print(f"[{k + 1}] {name:<26}{seconds:7.1f} s wall, {used:6.1f} s CPU  "
+                  f"(load {before} -> {load()})  {detail}")
             best[name] = min(best.get(name, float("inf")), seconds)
+            best[name + " cpu"] = min(best.get(name + " cpu", float("inf")), used)
         start = cluster_start(2)
         print(f"[{k + 1}] {'cluster start + stop':<26}{start:7.1f} s")
         best["start"] = min(best.get("start", float("inf")), start)
@@ -112,6 +128,9 @@ def main() -> int:
           f"batch of 2 {b:.1f} s, of which cluster start about {best['start']:.1f} s")
     print(f"ratio batch of 2 / one alone: {b / a:.2f} (without the cluster start "
           f"{(b - best['start']) / a:.2f}); target <= 1.3")
+    ca, cb = best["alone, 1 thread cpu"], best["batch of 2 on 2 workers cpu"]
+    print(f"CPU: alone {ca:.1f} s ({ca / a:.2f} cores busy on average), batch of 2 {cb:.1f} s "
+          f"= {cb / 2:.1f} s per subject ({cb / 2 / ca:.2f} x alone, cluster included)")
     return 0 if b / a <= 1.3 else 1
 
 

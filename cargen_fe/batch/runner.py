@@ -62,6 +62,7 @@ log = logging.getLogger(__name__)
 Progress = Callable[[str], None]
 #: The preload module of the local cluster's workers.
 PRELOAD = "cargen_fe.batch.worker_setup"
+_PRE_SPAWN = "distributed.nanny.pre-spawn-environ"
 #: Environment the Dask nanny sets in its own process when it starts a worker.
 _NANNY_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
               "MALLOC_TRIM_THRESHOLD_", "PYTHONHASHSEED")
@@ -184,7 +185,11 @@ def _connect(opt: BatchOptions, client: Client | None) -> Iterator[_Connection]:
     saved = {k: os.environ.get(k) for k in _NANNY_ENV}
     config = {"distributed.worker.daemon": False,  # the mesher runs in a child process
               "distributed.scheduler.allowed-failures": opt.retries,
-              "distributed.worker.preload": [PRELOAD]}  # Ctrl-C is the client's
+              "distributed.worker.preload": [PRELOAD],  # Ctrl-C is the client's
+              # Dask's MALLOC_TRIM_THRESHOLD_ turns off glibc's adaptive mmap threshold:
+              # every large numpy array is then mapped and unmapped afresh, and the mesh
+              # stage of the shared hip takes ~1.5x as long (bench_batch.py); unset it
+              f"{_PRE_SPAWN}.MALLOC_TRIM_THRESHOLD_": None}
     with dask.config.set(config):
         cluster = LocalCluster(n_workers=n, threads_per_worker=threads, processes=True,
                                dashboard_address=opt.dashboard_address,
