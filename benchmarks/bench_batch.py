@@ -123,9 +123,12 @@ def main() -> int:
         start = cluster_start(2)
         print(f"[{k + 1}] {'cluster start + stop':<26}{start:7.1f} s")
         best["start"] = min(best.get("start", float("inf")), start)
-    a, b = best["alone, 1 thread"], best["batch of 2 on 2 workers"]
-    print(f"best: alone {a:.1f} s (default threads {best['alone, default threads']:.1f} s), "
-          f"batch of 2 {b:.1f} s, of which cluster start about {best['start']:.1f} s")
+    # the subject alone as a user runs it (`cargen-fe run`: default threads), or the faster
+    a = min(best["alone, 1 thread"], best["alone, default threads"])
+    b = best["batch of 2 on 2 workers"]
+    print(f"best: alone {a:.1f} s (1 thread {best['alone, 1 thread']:.1f} s, default threads "
+          f"{best['alone, default threads']:.1f} s), batch of 2 {b:.1f} s, of which cluster "
+          f"start about {best['start']:.1f} s")
     print(f"ratio batch of 2 / one alone: {b / a:.2f} (without the cluster start "
           f"{(b - best['start']) / a:.2f}); target <= 1.3")
     ca, cb = best["alone, 1 thread cpu"], best["batch of 2 on 2 workers cpu"]

@@ -406,10 +406,9 @@ def _free_port() -> int:
 
 
 def _dask(*args: str, log: Path) -> subprocess.Popen:
-    """``dask ARGS`` (the command beside this Python) in its own process group."""
-    return subprocess.Popen([str(Path(sys.executable).with_name("dask")), *args],
-                            stdout=log.open("w"), stderr=subprocess.STDOUT,
-                            start_new_session=True)
+    """``dask ARGS`` (``python -m dask``: the ``dask`` command) in its own process group."""
+    return subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=log.open("w"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
 
 
 def _stop(procs: list[subprocess.Popen]) -> None:
@@ -428,8 +427,6 @@ def _stop(procs: list[subprocess.Popen]) -> None:
 def test_distributed_cluster_as_a_user_runs_it(cohort, local_run, tmp_path):
     """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1; the cohort
     submitted with --scheduler gives the same results as the local cluster."""
-    if not Path(sys.executable).with_name("dask").exists():
-        pytest.skip("the 'dask' command is not installed beside this Python")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     sched_file = tmp_path / "scheduler.json"
