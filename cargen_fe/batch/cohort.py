@@ -321,14 +321,15 @@ def load_cohort(path: str | os.PathLike[str]) -> Cohort:
     base = Path(os.path.abspath(p)).parent
     subjects = [] if missing else [_subject(w, r, base, problems) for w, r in rows]
     first: dict[str, str] = {}
-    for s in subjects:
-        if s is None:
+    for where, row in rows:
+        sid = str(row.get("id", "")).strip()
+        key = sid.lower()  # folders differing only in case clash on some file systems
+        if not sid:
             continue
-        key = s.id.lower()  # folders differing only in case clash on some file systems
         if key in first:
-            problems.append(f"{s.where} ({s.id}): duplicate id (first on {first[key]})")
+            problems.append(f"{where} ({sid}): duplicate id (first on {first[key]})")
         else:
-            first[key] = s.where
+            first[key] = where
     if problems:
         raise CohortError(str(p), problems)
     return Cohort(Path(os.path.abspath(p)), tuple(s for s in subjects if s is not None))
