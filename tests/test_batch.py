@@ -143,7 +143,8 @@ def test_subject_options_are_layered(tmp_path, cohort):
         "sacroiliac.trim_width\n"
         f"a,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,{bones}/s2_pelvis.ply,p.toml,3.5,0.25,"
         "ftetwild,0.5\n"
-        f"b,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,,,,,,\n")
+        f"b,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,,,,,,\n"
+        f"p,{bones}/s1_femur.ply,{bones}/s1_pelvis.ply,,paper,,,,\n")
     c = load_cohort(tmp_path / "c.csv")
     from cargen_fe.cartilage.params import HipParams
     from cargen_fe.config import override
@@ -151,7 +152,7 @@ def test_subject_options_are_layered(tmp_path, cohort):
 
     base = PipelineOptions(CartilageOptions(override(HipParams(), {
         "femoral.delta": 4.0, "acetabular.delta": 3.0})))
-    a, b = (subject_options(s, base) for s in c.subjects)
+    a, b, paper = (subject_options(s, base) for s in c.subjects)
     assert a.cartilage.params.femoral.delta == 5.0          # the subject's file wins
     assert a.cartilage.params.femoral.trim_width == 3.5     # its column wins over its file
     assert a.cartilage.params.acetabular.delta == 3.0       # the command's value stays
@@ -160,6 +161,7 @@ def test_subject_options_are_layered(tmp_path, cohort):
     assert a.cartilage.gap_params.sacroiliac.trim_width == 0.5
     assert c.subjects[0].sacrum == bones / "s2_pelvis.ply" and c.subjects[1].sacrum is None
     assert b == base
+    assert paper.cartilage.params == HipParams.paper()  # a preset, as run --params paper
 
 
 def test_bad_cohort_is_refused_before_anything_starts(tmp_path, cohort, capsys, monkeypatch):

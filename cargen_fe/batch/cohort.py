@@ -24,7 +24,7 @@ column             meaning
 ``pelvis``         hemipelvis surface file (required)
 ``sacrum``         sacrum surface file (as ``run --sacrum``: the sacroiliac layer too)
 ``params``         a parameter TOML (applied over the command's parameters; hip tables and
-                   ``[sacroiliac]``)
+                   ``[sacroiliac]``), or a preset name (``paper``) as ``run --params``
 ``scenario``       a scenario TOML (applied over the command's scenario)
 ``units``          ``auto``, ``mm``, ``cm`` or ``m`` (as ``run --units``)
 ``backend``        ``tetgen`` or ``ftetwild`` (as ``run --backend``)
@@ -52,8 +52,8 @@ from pathlib import Path
 from typing import Any
 
 from ..cartilage.gap_params import GAP_SECTIONS, GapParams, load_gap_params
+from ..cartilage.params import PRESETS, HipParams
 from ..cartilage.params import SECTIONS as PARAM_SECTIONS
-from ..cartilage.params import HipParams
 from ..config import load_toml_overrides, override, sections
 from ..errors import CargenError, InputError
 from ..febio.scenario import Scenario
@@ -103,6 +103,9 @@ class Subject(Record):
         With a sacrum the subject also gets the sacroiliac layer (``run --sacrum``).
     params, scenario : Path or None
         TOML files applied over the command's parameters / scenario.
+    preset : str or None
+        A named parameter set (:data:`cargen_fe.cartilage.params.PRESETS`) instead of a
+        ``params`` file; it replaces the command's cartilage parameters.
     units, backend, cartilage_cell : str or None
     layers : int or None
     overrides : tuple of (str, value)
@@ -123,6 +126,7 @@ class Subject(Record):
     cartilage_cell: str | None = None
     overrides: tuple[tuple[str, Any], ...] = ()
     where: str = ""
+    preset: str | None = None
 
 
 @dataclass(frozen=True)
@@ -239,12 +243,16 @@ def _subject(where: str, row: dict[str, Any], base: Path, problems: list[str]
     elif sid.lower() in RESERVED_NAMES:
         problems.append(f"{label}: id {sid!r} is a name cargen-fe uses in OUTDIR")
     files: dict[str, Path | None] = {}
+    preset = None
     for col in _FILES:
         value = row.get(col)
         if value is None or value == "":
             if col in _REQUIRED:
                 problems.append(f"{label}: no {col} file")
             files[col] = None
+            continue
+        if col == "params" and str(value) in PRESETS and not (base / str(value)).exists():
+            files[col], preset = None, str(value)
             continue
         p = Path(os.path.expanduser(str(value)))
         # absolute, links not resolved: workers see the same paths, not the same links
@@ -293,7 +301,7 @@ def _subject(where: str, row: dict[str, Any], base: Path, problems: list[str]
     assert files["femur"] is not None and files["pelvis"] is not None
     return Subject(sid, files["femur"], files["pelvis"], files["sacrum"], files["params"],
                    files["scenario"], choices["units"], choices["backend"], layers,
-                   choices["cartilage_cell"], tuple(overrides), where)
+                   choices["cartilage_cell"], tuple(overrides), where, preset)
 
 
 def load_cohort(path: str | os.PathLike[str]) -> Cohort:
@@ -355,6 +363,8 @@ def subject_options(subject: Subject, base: PipelineOptions) -> PipelineOptions:
     named flags), then the subject's ``params`` / ``scenario`` files, then its own columns.
     """
     params, gap = base.cartilage.params, base.cartilage.gap_params
+    if subject.preset is not None:
+        params = PRESETS[subject.preset]()
     if subject.params is not None:
         params, gap = _params_file(subject.params, params, gap)
     scenario = base.scenario
