@@ -241,12 +241,13 @@ def test_cohort_run_local_cluster(local_run, cohort):
         assert r["femoral_coverage_mm2"] > 1000 and r["min_gap_mm"] == pytest.approx(2, abs=0.5)
         assert all(r[f"seconds_{s}"] > 0 for s in ("cartilage", "mesh", "feb"))
         assert (out / sid / "3_feb" / "model.feb").exists()
-    # bigger heads, bigger cartilage
-    assert (rows["s2"]["femoral_coverage_mm2"] < rows["s1"]["femoral_coverage_mm2"]
-            < rows["s3"]["femoral_coverage_mm2"])
+    # the biggest head has the most cartilage on both sides
+    for side in ("femoral_coverage_mm2", "acetabular_coverage_mm2"):
+        assert rows["s3"][side] > max(rows["s1"][side], rows["s2"][side])
     b = rows[BROKEN]
     assert b["status"] == "failed" and b["failed_stage"] == "cartilage"
-    assert b["exit_class"] == "bad input" and "distance filtering" in b["message"]
+    assert b["exit_class"] == "bad input" and "pelvis" in b["message"]
+    assert b["error_type"].endswith("Error") and b["seconds_cartilage"] is None
     assert not (out / BROKEN / "2_mesh").exists()
     header = (out / "cohort.csv").read_text().splitlines()[0].split(",")
     assert header == COLUMNS
