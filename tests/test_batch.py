@@ -55,20 +55,22 @@ def _stale(folder: Path) -> list[Path]:
 
 @pytest.fixture(scope="module")
 def cohort(tmp_path_factory) -> Path:
-    """Bone files and ``cohort.csv`` (three phantoms and the broken subject)."""
+    """Bone files and ``cohort.csv`` (three phantoms and the broken subject). The bones are
+    meshed as segmented (``bone_mesh.mode`` = full, a per-subject column): graded meshes
+    would refine these coarse phantoms tenfold, and the runner is what is tested here."""
     d = tmp_path_factory.mktemp("cohort")
     (d / "bones").mkdir()
-    rows = ["id,femur,pelvis"]
+    rows = ["id,femur,pelvis,bone_mesh.mode"]
     for sid, (edge, radius) in PHANTOMS.items():
         ph = hip_phantom(edge, head_radius=radius)
         write_surface(d / "bones" / f"{sid}_femur.ply", ph.femur)
         write_surface(d / "bones" / f"{sid}_pelvis.ply", ph.pelvis)
-        rows.append(f"{sid},bones/{sid}_femur.ply,bones/{sid}_pelvis.ply")
+        rows.append(f"{sid},bones/{sid}_femur.ply,bones/{sid}_pelvis.ply,full")
     ph = hip_phantom(5.0)
     far = Surface(ph.pelvis.points + np.array([0.0, 0.0, 30.0]), ph.pelvis.faces, "far")
     write_surface(d / "bones" / "broken_femur.ply", ph.femur)
     write_surface(d / "bones" / "broken_pelvis.ply", far)
-    rows.append(f"{BROKEN},bones/broken_femur.ply,bones/broken_pelvis.ply")
+    rows.append(f"{BROKEN},bones/broken_femur.ply,bones/broken_pelvis.ply,full")
     (d / "cohort.csv").write_text("\n".join(rows) + "\n")
     return d / "cohort.csv"
 

@@ -117,25 +117,32 @@ def coarse_bones(tmp_path):
     return _bone_files(tmp_path, 5.0)
 
 
+def _full(**kw) -> PipelineOptions:
+    """Bones meshed as segmented: these tests are about the stages' records, and graded
+    meshes would refine the coarse phantom tenfold."""
+    params = override(HipParams(), {"bone_mesh.mode": "full"})
+    return PipelineOptions(CartilageOptions(params), **kw)
+
+
 def test_run_stage_needs_a_finished_stage_before_it(tmp_path, coarse_bones):
     from cargen_fe.pipeline import run_stage
 
     out = tmp_path / "out"
-    assert run_stage("cartilage", *coarse_bones, out).status == "ran"
-    assert run_stage("cartilage", *coarse_bones, out).status == "skipped"
+    assert run_stage("cartilage", *coarse_bones, out, _full()).status == "ran"
+    assert run_stage("cartilage", *coarse_bones, out, _full()).status == "skipped"
     (out / "1_cartilage" / "provenance.json").unlink()  # as if killed before the record
     with pytest.raises(PipelineError, match="has not finished"):
-        run_stage("mesh", *coarse_bones, out)
+        run_stage("mesh", *coarse_bones, out, _full())
     assert not (out / "2_mesh").exists()
     with pytest.raises(ValueError, match="unknown stage"):
-        run_stage("paint", *coarse_bones, out)
+        run_stage("paint", *coarse_bones, out, _full())
 
 
 def test_a_half_written_stage_is_redone(tmp_path, coarse_bones, monkeypatch):
     """A stage cut short (no provenance, a truncated file, temporaries of atomic writes)
     is never trusted: it is redone and the temporaries are cleared."""
     out = tmp_path / "out"
-    first = run_pipeline(*coarse_bones, out, PipelineOptions())
+    first = run_pipeline(*coarse_bones, out, _full())
     mesh = out / "2_mesh"
     npz = mesh / "femur_bone.npz"
     good = npz.read_bytes()
@@ -144,7 +151,7 @@ def test_a_half_written_stage_is_redone(tmp_path, coarse_bones, monkeypatch):
     (mesh / ".femur_bone.abcd1234.tmp.vtu").write_bytes(b"half")
     (mesh / "histograms" / ".femur_bone_min_dihedral.abcd_234.tmp.png").write_bytes(b"")
     (mesh / ".staging-x1y2").mkdir()
-    again = run_pipeline(*coarse_bones, out, PipelineOptions())
+    again = run_pipeline(*coarse_bones, out, _full())
     assert [s.status for s in again.stages.values()] == ["skipped", "ran", "skipped"]
     assert npz.read_bytes() == good  # deterministic, so the model stays valid
     assert not [p for p in mesh.rglob(".*")]
@@ -159,9 +166,9 @@ def test_a_half_written_stage_is_redone(tmp_path, coarse_bones, monkeypatch):
 
     monkeypatch.setattr(pl.stages, "mesh_stage", killed)
     with pytest.raises(KeyboardInterrupt):
-        run_pipeline(*coarse_bones, out, PipelineOptions(force=True))
+        run_pipeline(*coarse_bones, out, _full(force=True))
     assert not (mesh / "provenance.json").exists()
     monkeypatch.undo()
     with pytest.raises(PipelineError, match="has not finished"):
-        pl.run_stage("feb", *coarse_bones, out)
-    assert run_pipeline(*coarse_bones, out, PipelineOptions()).stages["mesh"].status == "ran"
+        pl.run_stage("feb", *coarse_bones, out, _full())
+    assert run_pipeline(*coarse_bones, out, _full()).stages["mesh"].status == "ran"
