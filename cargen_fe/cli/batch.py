@@ -25,7 +25,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="CSV or TOML: id,femur,pelvis and optional sacrum, params, scenario, "
                         "units, backend, layers, cartilage_cell and SECTION.KEY columns; relative "
                         "paths are relative to the cohort file (see README, 'Cohorts')")
-    p.add_argument("-o", "--output", type=Path, metavar="OUTDIR")
+    p.add_argument("-o", "--output", type=Path, metavar="OUTDIR",
+                   help="the cohort folder: OUTDIR/<id>/ per subject and the table")
     p.add_argument("--report", type=Path, metavar="OUTDIR",
                    help="only rebuild cohort.csv, cohort.json and cohort.png of OUTDIR from "
                         "what is on disk")
