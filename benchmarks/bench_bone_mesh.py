@@ -56,28 +56,38 @@ def _inputs(name: str, tmp: Path) -> tuple[Path, Path] | None:
 def _run(femur: Path, pelvis: Path, out: Path, values: dict[str, str]) -> dict:
     from cargen_fe.cartilage.params import HipParams
     from cargen_fe.config import override
-    from cargen_fe.stages import CartilageOptions, cartilage_stage, mesh_stage
+    from cargen_fe.stages import (
+        BonesOptions,
+        CartilageOptions,
+        bones_stage,
+        cartilage_stage,
+        mesh_stage,
+    )
 
     params = override(HipParams(), values, what="parameter")
     t0 = time.perf_counter()
-    cart = cartilage_stage(femur, pelvis, out / "1_cartilage", CartilageOptions(params))
+    bones = bones_stage(femur, pelvis, out / "0_bones", BonesOptions(params.bone_mesh))
+    tb = time.perf_counter()
+    cart = cartilage_stage(out / "0_bones" / "femur.ply", out / "0_bones" / "pelvis.ply",
+                           out / "1_cartilage", CartilageOptions(params))
     t1 = time.perf_counter()
     mesh = mesh_stage(out / "1_cartilage", out / "2_mesh", histograms=False)
     t2 = time.perf_counter()
-    return {"cartilage": cart, "mesh": mesh, "t_cart": t1 - t0, "t_mesh": t2 - t1}
+    return {"bones": bones, "cartilage": cart, "mesh": mesh, "t_bones": tb - t0,
+            "t_cart": t1 - tb, "t_mesh": t2 - t1}
 
 
 def _report(hip: str, mode: str, r: dict) -> dict:
     hm = r["mesh"].value
-    bm = r["cartilage"].summary["bone_mesh"]
+    bm = r["bones"].summary["bone_mesh"]
     cells = {p.name: p.n_cells for p in hm.parts}
     total = sum(cells.values())
     nodes = sum(p.n_points for p in hm.parts)
     adapt = sum(bm[k]["seconds"] for k in ("femur", "pelvis") if k in bm)
     print(f"\n{hip} ({mode}): {total} elements, {nodes} nodes "
           f"({', '.join(f'{k} {v}' for k, v in cells.items())})")
-    print(f"  times: cartilage stage {r['t_cart']:.1f} s (of which bone adaptation "
-          f"{adapt:.1f} s), mesh stage {r['t_mesh']:.1f} s")
+    print(f"  times: bones stage {r['t_bones']:.1f} s (of which adaptation {adapt:.1f} s), "
+          f"cartilage stage {r['t_cart']:.1f} s, mesh stage {r['t_mesh']:.1f} s")
     for k in ("femur", "pelvis"):
         if k in bm:
             b = bm[k]

@@ -4,7 +4,8 @@ default (taper) model against the paper's method.
 Run: python benchmarks/bench_cartilage.py [--upsample] [--cases]
 
 * per-stage times of the cartilage stage (read and clean, each generation step, write), its
-  wall and CPU time;
+  wall and CPU time, on the bones as segmented and on the graded bones of ``run`` (after the
+  bones stage, whose time is printed apart);
 * ``--cases``: the thickness table (thin area beyond the 3 mm rim band, mean thickness =
   mean distance of the top vertices to the bone, coverage, contact, self-intersecting pairs
   of the closed surfaces) for the paper preset and the default, on the shared hip, the
@@ -26,11 +27,19 @@ from pathlib import Path
 HIP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "cargen-hip"
 
 
-def stage(femur_path: Path, pelvis_path: Path, label: str) -> float:
-    """The cartilage stage as the CLI runs it; prints its per-stage times."""
-    from cargen_fe.stages import cartilage_stage
+def stage(femur_path: Path, pelvis_path: Path, label: str, graded: bool = False) -> float:
+    """The cartilage stage as the CLI runs it; prints its per-stage times. ``graded``: first
+    the bones stage (adapting the bones to the joint, as ``run`` does), timed apart, and the
+    cartilage stage on its bones."""
+    from cargen_fe.stages import bones_stage, cartilage_stage
 
     with tempfile.TemporaryDirectory() as d:
+        if graded:
+            t0, c0 = time.perf_counter(), time.process_time()
+            bones_stage(femur_path, pelvis_path, Path(d) / "0_bones")
+            print(f"== {label}: bones stage (graded) {time.perf_counter() - t0:.3f} s wall "
+                  f"(CPU {time.process_time() - c0:.3f} s)")
+            femur_path, pelvis_path = Path(d) / "0_bones/femur.ply", Path(d) / "0_bones/pelvis.ply"
         t0, c0 = time.perf_counter(), time.process_time()
         out = cartilage_stage(femur_path, pelvis_path, Path(d) / "out")
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -122,6 +131,7 @@ def main() -> int:
         print(f"shared hip not found at {HIP}")
         return 1
     base = stage(HIP / "lfemur.stl", HIP / "lpelvis.stl", "shared hip")
+    stage(HIP / "lfemur.stl", HIP / "lpelvis.stl", "shared hip, graded bones", graded=True)
     if a.upsample:
         import igl
 

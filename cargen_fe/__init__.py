@@ -59,7 +59,7 @@ from .febio.validate import validate_feb
 from .febio.writer import FebWriteResult, write_feb
 from .febio.xplt import PlotFile, read_xplt
 from .io import read_surface, write_surface
-from .meshing.adapt import AdaptReport, adapt_bones
+from .meshing.adapt import AdaptedBones, AdaptReport, adapt_bones
 from .meshing.gap import gap_layer_part, mesh_gap, mesh_hip_with_sacrum
 from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
 from .meshing.quality import QualityReport, QualityThresholds, quality_report
@@ -69,11 +69,13 @@ from .pipeline import PipelineOptions, PipelineResult, run_pipeline
 from .results.locate import load_results
 from .results.summary import ResultsSummary
 from .stages import (
+    BonesOptions,
     CartilageOptions,
     GapLayer,
     GapOptions,
     SolveOptions,
     StageOutput,
+    bones_stage,
     cartilage_stage,
     feb_stage,
     gap_stage,
@@ -89,17 +91,19 @@ __all__ = [
     "Surface", "Part", "HIP_PARTS", "Cartilage", "HipCartilage", "CartilageMeasures", "HipMesh",
     "Scenario", "PlotFile", "ResultsSummary", "StageOutput", "FebWriteResult", "RunResult",
     "QualityReport", "PipelineResult", "JointSpace", "JointRepair", "AdaptReport",
+    "AdaptedBones",
     # settings
     "HipParams", "FemoralParams", "AcetabularParams", "ThicknessParams", "JointParams",
     "RepairParams", "InterfaceParams", "BoneMeshParams", "HipMeshOptions",
-    "QualityThresholds", "CartilageOptions", "SolveOptions", "PipelineOptions", "override",
+    "QualityThresholds", "BonesOptions", "CartilageOptions", "SolveOptions", "PipelineOptions",
+    "override",
     "load_params", "load_scenario", "BatchOptions", "Cohort", "load_cohort",
     # functions
     "read_surface", "write_surface", "clean_surface", "hip_phantom", "HipPhantom",
     "adapt_bones", "generate_hip_cartilage", "repair_joint_bones", "mesh_hip",
     "quality_report", "write_feb", "validate_feb", "read_feb_parts", "run_febio", "read_xplt",
     "load_results",
-    "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
+    "bones_stage", "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
     "run_pipeline", "run_batch",
     # errors
     "CargenError", "InputError", "GeometryError", "CartilageError", "MeshingError",

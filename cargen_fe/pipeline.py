@@ -1,5 +1,6 @@
-"""The stages joined: bones -> cartilage -> volumetric meshes -> quality gate -> .feb ->
-(solve -> report), each in its own folder with a provenance record.
+"""The stages joined: bones (cleaned, adapted to the joint) -> cartilage -> volumetric
+meshes -> quality gate -> .feb -> (solve -> report), each in its own folder with a
+provenance record.
 
 A stage whose inputs (file hashes), configuration and tool versions are unchanged since its
 last successful run is skipped (``force=True`` redoes it). A stage that fails raises
@@ -18,7 +19,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,7 @@ from .cartilage.params import params_to_toml
 from .errors import CargenError, PipelineError
 from .febio.runner import febio_version, find_febio
 from .febio.scenario import Scenario, scenario_to_toml
+from .meshing.bone_store import bone_files
 from .meshing.hip import HipMeshOptions
 from .provenance import Provenance, file_hash, tool_versions
 from .stages import CartilageOptions, SolveOptions, StageOutput
@@ -39,12 +41,15 @@ __all__ = ["PipelineOptions", "StageResult", "PipelineResult", "run_pipeline", "
 log = logging.getLogger(__name__)
 
 #: Stage names and their folders, in order.
-STAGES = {"cartilage": "1_cartilage", "mesh": "2_mesh", "feb": "3_feb", "solve": "4_solve"}
+STAGES = {"bones": "0_bones", "cartilage": "1_cartilage", "mesh": "2_mesh", "feb": "3_feb",
+          "solve": "4_solve"}
 #: The stage whose folder each stage reads.
-_PREVIOUS = {"mesh": "cartilage", "feb": "mesh", "solve": "feb"}
+_PREVIOUS = {"cartilage": "bones", "mesh": "cartilage", "feb": "mesh", "solve": "feb"}
 
 #: What to try when a stage fails.
 HINTS = {
+    "bones": "check the bone files and their units; --bone-mesh full keeps the bones as "
+             "segmented",
     "cartilage": "check the bone files and their units; see measures.json of a good run, and "
                  "the README's Parameters section",
     "mesh": "--backend ftetwild, or check the cartilage surfaces in 1_cartilage/",
@@ -169,7 +174,7 @@ def _finished(folder: Path) -> bool:
 
 def stage_names(options: PipelineOptions | None = None) -> list[str]:
     """The stages a run with ``options`` goes through, in order (solve only with ``solve``)."""
-    names = ["cartilage", "mesh", "feb"]
+    names = ["bones", "cartilage", "mesh", "feb"]
     return [*names, "solve"] if (options or PipelineOptions()).solve else names
 
 
@@ -186,11 +191,11 @@ def run_stage(name: str, femur: str | Path, pelvis: str | Path, outdir: str | Pa
 
     Parameters
     ----------
-    name : {"cartilage", "mesh", "feb", "solve"}
+    name : {"bones", "cartilage", "mesh", "feb", "solve"}
     femur, pelvis : path-like
         The subject's bone surface files.
     outdir : path-like
-        The subject's output folder (stage subfolders ``1_cartilage``, ...).
+        The subject's output folder (stage subfolders ``0_bones``, ``1_cartilage``, ...).
     options : PipelineOptions, optional
     progress : callable, optional
         Receives one line per event.
@@ -221,19 +226,40 @@ def run_stage(name: str, femur: str | Path, pelvis: str | Path, outdir: str | Pa
         raise PipelineError(name, f"the {prev} stage has not finished in {folders[prev]}/ "
                             "(no valid provenance.json)", f"run the {prev} stage first")
 
-    if name == "cartilage":
+    if name == "bones":
         bones = [femur, pelvis] + ([Path(sacrum)] if sacrum is not None else [])
         for p in bones:
             if not p.is_file():
-                raise PipelineError("cartilage", f"{p}: file not found", "check the path")
-        config: dict[str, Any] = {"params_toml": params_to_toml(opt.cartilage.params),
-                                  "units": opt.cartilage.units}
+                raise PipelineError("bones", f"{p}: file not found", "check the path")
+        bone_opt = stages.BonesOptions(opt.cartilage.params.bone_mesh, opt.cartilage.units)
+        return _run_stage(
+            "bones", outdir, bones, {"bone_mesh": asdict(bone_opt.params),
+                                     "units": bone_opt.units},
+            lambda folder: stages.bones_stage(femur, pelvis, folder, bone_opt, progress=say,
+                                              sacrum=sacrum),
+            opt.force, say)
+    if name == "cartilage":
+        try:
+            files = bone_files(folders["bones"])
+        except CargenError as exc:
+            raise PipelineError("cartilage", str(exc), "run the bones stage again") from exc
+        if (sacrum is not None) != ("sacrum" in files):
+            raise PipelineError("cartilage", f"{folders['bones']}/ was made "
+                                f"{'without' if sacrum is not None else 'with'} a sacrum",
+                                "run the bones stage again")
+        config: dict[str, Any] = {"params_toml": params_to_toml(opt.cartilage.params)}
         if sacrum is not None:
             config["gap_params_toml"] = gap_params_to_toml(opt.cartilage.gap_params)
+        cart_opt = replace(opt.cartilage, units="mm")  # the bones folder is in mm
+        # messages name the subject's files, not the bones folder's copies
+        names = {"femur": femur.name, "pelvis": pelvis.name}
+        if sacrum is not None:
+            names["sacrum"] = Path(sacrum).name
         return _run_stage(
-            "cartilage", outdir, bones, config,
-            lambda folder: stages.cartilage_stage(femur, pelvis, folder, opt.cartilage,
-                                                  progress=say, sacrum=sacrum),
+            "cartilage", outdir, list(files.values()), config,
+            lambda folder: stages.cartilage_stage(files["femur"], files["pelvis"], folder,
+                                                  cart_opt, progress=say,
+                                                  sacrum=files.get("sacrum"), names=names),
             opt.force, say)
     if name == "mesh":
         mesh_inputs = [folders["cartilage"] / "cartilage.npz"]
@@ -283,7 +309,7 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
     femur, pelvis : path-like
         Bone surface files.
     outdir : path-like
-        Output folder; each stage writes a subfolder (``1_cartilage``, ``2_mesh``, ...).
+        Output folder; each stage writes a subfolder (``0_bones``, ``1_cartilage``, ...).
     options : PipelineOptions, optional
     progress : callable, optional
         Receives one line per event.

@@ -3,7 +3,9 @@
 ==================  ====================================================  ===============
 stage               what it does                                          folder (``run``)
 ==================  ====================================================  ===============
-``cartilage_stage``  bone files -> cleaned bones, both cartilages,         ``1_cartilage``
+``bones_stage``      bone files -> cleaned bones adapted to their joints   ``0_bones``
+                     (graded; or as segmented), ``bones.json``
+``cartilage_stage``  bones -> both cartilages (and the sacroiliac layer),  ``1_cartilage``
                      ``params.toml``, ``measures.json``
 ``mesh_stage``       cartilage folder -> meshed parts, quality report      ``2_mesh``
 ``feb_stage``        mesh folder + scenario -> validated ``model.feb``     ``3_feb``
@@ -17,8 +19,11 @@ the edges: each stage reads its input folder and writes its output folder atomic
 
 Examples
 --------
->>> from cargen_fe.stages import cartilage_stage, mesh_stage, feb_stage   # doctest: +SKIP
->>> c = cartilage_stage("femur.stl", "pelvis.stl", "out/1_cartilage")    # doctest: +SKIP
+>>> from cargen_fe.stages import bones_stage, cartilage_stage   # doctest: +SKIP
+>>> from cargen_fe.stages import mesh_stage, feb_stage             # doctest: +SKIP
+>>> b = bones_stage("femur.stl", "pelvis.stl", "out/0_bones")            # doctest: +SKIP
+>>> c = cartilage_stage("out/0_bones/femur.ply", "out/0_bones/pelvis.ply",
+...                     "out/1_cartilage")                               # doctest: +SKIP
 >>> m = mesh_stage("out/1_cartilage", "out/2_mesh")                      # doctest: +SKIP
 >>> f = feb_stage("out/2_mesh", "out/3_feb/model.feb")                   # doctest: +SKIP
 >>> f.summary["elements"]                                                # doctest: +SKIP
@@ -46,7 +51,7 @@ from .cartilage.gap_checks import (
 from .cartilage.gap_params import GapParams
 from .cartilage.gap_store import read_gap_dir, write_gap_dir
 from .cartilage.generate import HipCartilage, generate_hip_cartilage
-from .cartilage.params import HipParams
+from .cartilage.params import BoneMeshParams, HipParams
 from .cartilage.store import read_cartilage_dir, write_cartilage_dir
 from .errors import CargenError, InputError, QualityError, ValidationError
 from .febio.gap_writer import write_gap_feb
@@ -56,7 +61,8 @@ from .febio.scenario import Scenario, write_scenario
 from .febio.validate import Problem
 from .febio.writer import FebWriteResult, write_feb
 from .io import read_surface
-from .meshing.adapt import adapt_bones
+from .meshing.adapt import AdaptedBones, adapt_bones
+from .meshing.bone_store import write_bones_dir
 from .meshing.gap import mesh_gap, mesh_hip_with_sacrum
 from .meshing.hip import HipMesh, HipMeshOptions, mesh_hip
 from .meshing.quality import require_quality
@@ -69,7 +75,8 @@ from .results.summary import ResultsSummary
 from .results.tables import format_table
 from .surface import Surface
 
-__all__ = ["StageOutput", "CartilageOptions", "SolveOptions", "PresolveError",
+__all__ = ["StageOutput", "BonesOptions", "bones_stage", "CartilageOptions", "SolveOptions",
+           "PresolveError",
            "cartilage_stage", "mesh_stage", "feb_stage", "solve_stage", "report_stage",
            "scenario_file_of", "GapOptions", "GapLayer", "gap_stage", "SACROILIAC_DIR"]
 
@@ -103,6 +110,93 @@ class StageOutput(Generic[T]):
     summary: dict[str, Any] = field(default_factory=dict)
 
 
+# ----------------------------------------------------------------------------- bones
+@dataclass(frozen=True)
+class BonesOptions:
+    """Choices of the bones stage.
+
+    Attributes
+    ----------
+    params : BoneMeshParams
+        ``mode`` ``"graded"`` adapts the bones to their joints, ``"full"`` keeps the cleaned
+        segmentation; the sizes (see :mod:`cargen_fe.meshing.adapt`).
+    units : {"auto", "mm", "cm", "m"}
+        Units of the bone files.
+    """
+
+    params: BoneMeshParams = field(default_factory=BoneMeshParams)
+    units: str = "auto"
+
+
+def bones_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str],
+                outdir: str | os.PathLike[str], options: BonesOptions | None = None,
+                *, progress: Progress | None = None,
+                sacrum: str | os.PathLike[str] | None = None) -> StageOutput[AdaptedBones]:
+    """Read and clean the bones and adapt them to their joints: the bones of the model.
+
+    With ``params.mode = "graded"`` each bone is remeshed to a size field set by its joints
+    (:func:`~cargen_fe.meshing.adapt.adapt_bones`: the femur's is the hip joint, the
+    pelvis's the hip and, with a sacrum, the sacroiliac joint); with ``"full"`` the cleaned
+    bones are kept as segmented. Written to ``outdir`` (see
+    :mod:`cargen_fe.meshing.bone_store`) for the cartilage stage.
+
+    Parameters
+    ----------
+    femur, pelvis : path-like
+        Bone surface files (any format meshio reads).
+    outdir : path-like
+        The bones folder.
+    options : BonesOptions, optional
+    progress : callable, optional
+        Receives one line per step.
+    sacrum : path-like, optional
+        The sacrum (adapted to the sacroiliac joint).
+
+    Returns
+    -------
+    StageOutput
+        ``value`` the :class:`~cargen_fe.meshing.adapt.AdaptedBones` (``reports`` empty
+        when ``full``); ``summary`` ``{"bone_mesh": {"mode", "femur": report, ...},
+        "faces": {...}, "seconds": {...}}``.
+    """
+    opt = options or BonesOptions()
+    say = progress or _quiet
+    femur, pelvis, outdir = Path(femur), Path(pelvis), Path(outdir)
+    (fem, rep_f), (pel, rep_p), t_read = _read_bones(femur, pelvis, opt.units, say)
+    say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s)")
+    inputs = {"femur": str(femur), "pelvis": str(pelvis)}
+    cleaning = {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()}
+    sac = None
+    if sacrum is not None:
+        say(f"reading {sacrum} ...")
+        t0 = time.perf_counter()
+        sac, rep_s = read_surface(sacrum, opt.units)
+        t_read += time.perf_counter() - t0
+        inputs["sacrum"] = str(sacrum)
+        cleaning["sacrum"] = rep_s.to_dict()
+    bm = opt.params
+    adapted: dict[str, Any] = {"mode": bm.mode}
+    ab = AdaptedBones(fem, pel, sac, {})
+    t_adapt = 0.0
+    if bm.mode == "graded":
+        say(f"adapting the bones: {bm.joint_size:g} mm in the joint, up to {bm.far_size:g} mm "
+            "away from it ...")
+        t1 = time.perf_counter()
+        ab = adapt_bones(fem, pel, bm, sacrum=sac, progress=say)
+        t_adapt = time.perf_counter() - t1
+        adapted.update({k: r.to_dict() for k, r in ab.reports.items()})
+    surfaces = {"femur": ab.femur, "pelvis": ab.pelvis}
+    if ab.sacrum is not None:
+        surfaces["sacrum"] = ab.sacrum
+    faces = {k: int(b.n_faces) for k, b in surfaces.items()}
+    seconds = {"read and clean": round(t_read, 3), "adapt": round(t_adapt, 3)}
+    record = {"inputs": inputs, "cleaning": cleaning, "bone_mesh": adapted,
+              "bones": faces, "seconds": seconds}
+    written = write_bones_dir(outdir, surfaces, record)
+    return StageOutput(ab, tuple(written), {"bone_mesh": adapted, "faces": faces,
+                                            "seconds": seconds})
+
+
 # ----------------------------------------------------------------------------- cartilage
 @dataclass(frozen=True)
 class CartilageOptions:
@@ -131,25 +225,27 @@ class CartilageOptions:
 SACROILIAC_DIR = "sacroiliac"
 
 
-def _read_bones(a: Path, b: Path, units: str, say: Progress) -> tuple[Any, Any, float]:
+def _read_bones(a: Path, b: Path, units: str, say: Progress,
+                names: tuple[str | None, str | None] = (None, None)
+                ) -> tuple[Any, Any, float]:
     """Read and clean two bone files: ((surface, report), (surface, report), seconds)."""
     t0 = time.perf_counter()
     say(f"reading {a} and {b} ...")
-    ra, rb = read_surface(a, units), read_surface(b, units)
+    ra, rb = read_surface(a, units, name=names[0]), read_surface(b, units, name=names[1])
     return ra, rb, time.perf_counter() - t0
 
 
 def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str],
                     outdir: str | os.PathLike[str], options: CartilageOptions | None = None,
                     *, progress: Progress | None = None,
-                    sacrum: str | os.PathLike[str] | None = None) -> StageOutput[HipCartilage]:
-    """Read and clean the bones, adapt them to their joints (``params.bone_mesh``, see
-    :mod:`cargen_fe.meshing.adapt`), generate both cartilages, write the cartilage folder.
+                    sacrum: str | os.PathLike[str] | None = None,
+                    names: dict[str, str] | None = None) -> StageOutput[HipCartilage]:
+    """Read and clean the bones, generate both cartilages, write the cartilage folder.
 
-    The adapted bones are *the* bones from then on (written as ``femur.ply``,
-    ``pelvis.ply``); with ``bone_mesh.mode = "full"`` the cleaned bones are kept as they
-    are. With a sacrum, the sacroiliac joint counts as a joint of the pelvis too, and the
-    sacrum is adapted to it.
+    The bones are used as given: in a run they are the bones stage's (``0_bones``, adapted
+    to their joints by :func:`bones_stage`); the cleaned (and, under the cartilage,
+    repaired) bones are written as ``femur.ply``, ``pelvis.ply`` and are *the* bones of the
+    mesh stage.
 
     Parameters
     ----------
@@ -164,6 +260,9 @@ def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str
         The sacrum: the sacroiliac layer between the pelvis (primary) and the sacrum is
         generated too and written as a gap folder in ``outdir/sacroiliac``
         (see :mod:`cargen_fe.cartilage.gap_store`).
+    names : dict, optional
+        Labels of the bones in messages (``{"femur": ..., "pelvis": ..., "sacrum": ...}``;
+        default the file names): a run gives the names of the files the bones stage read.
 
     Returns
     -------
@@ -173,41 +272,29 @@ def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str
     """
     opt = options or CartilageOptions()
     say = progress or _quiet
+    label = names or {}
     femur, pelvis, outdir = Path(femur), Path(pelvis), Path(outdir)
-    (fem, rep_f), (pel, rep_p), t_read = _read_bones(femur, pelvis, opt.units, say)
+    (fem, rep_f), (pel, rep_p), t_read = _read_bones(
+        femur, pelvis, opt.units, say, (label.get("femur"), label.get("pelvis")))
     say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s)")
     sac = rep_s = None
     if sacrum is not None:
         sacrum = Path(sacrum)
         say(f"reading {sacrum} ...")
         t0 = time.perf_counter()
-        sac, rep_s = read_surface(sacrum, opt.units)
+        sac, rep_s = read_surface(sacrum, opt.units, name=label.get("sacrum"))
         t_read += time.perf_counter() - t0
-    bm = opt.params.bone_mesh
-    adapted: dict[str, Any] = {"mode": bm.mode}
-    t_adapt = 0.0
-    if bm.mode == "graded":
-        say(f"adapting the bones: {bm.joint_size:g} mm in the joint, up to {bm.far_size:g} mm "
-            "away from it ...")
-        t1 = time.perf_counter()
-        ab = adapt_bones(fem, pel, bm, sacrum=sac, progress=say)
-        fem, pel, sac = ab.femur, ab.pelvis, ab.sacrum
-        t_adapt = time.perf_counter() - t1
-        adapted.update({k: r.to_dict() for k, r in ab.reports.items()})
     say("generating cartilage ...")
     hip = generate_hip_cartilage(fem, pel, opt.params)
     hip.timings["read and clean"] = t_read
-    if t_adapt:
-        hip.timings["adapt bones"] = t_adapt
     written = write_cartilage_dir(outdir, hip, extra={
         "inputs": {"femur": str(femur), "pelvis": str(pelvis)},
-        "cleaning": {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()},
-        "bone_mesh": adapted})
+        "cleaning": {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()}})
     if opt.picture:
         from .cartilage.picture import cartilage_picture
 
         written.append(cartilage_picture(hip, outdir / "cartilage.png"))
-    summary = {**hip.measures_dict(), "bone_mesh": adapted}
+    summary = hip.measures_dict()
     stale = outdir / SACROILIAC_DIR
     if sacrum is None and (stale / "gap.npz").exists():
         shutil.rmtree(stale)  # an earlier run's layer: meshing would pick it up

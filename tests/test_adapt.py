@@ -28,7 +28,7 @@ from cargen_fe.meshing.adapt import adapt_bone, adapt_bones, bone_size_field
 from cargen_fe.meshing.bone import mesh_bone_detailed
 from cargen_fe.meshing.quality import failing_cells
 from cargen_fe.meshing.repair import triangle_min_angles
-from cargen_fe.stages import CartilageOptions, cartilage_stage
+from cargen_fe.stages import BonesOptions, CartilageOptions, bones_stage, cartilage_stage
 
 
 def _clean(s) -> None:
@@ -124,32 +124,58 @@ def test_bone_mesh_params_are_checked():
     assert override(HipParams(), {"bone_mesh.mode": "full"}).bone_mesh.mode == "full"
 
 
-def test_cartilage_stage_graded_and_full(tmp_path):
+def test_bones_stage_graded_and_full_then_cartilage(tmp_path):
     ph = phantom(3.0)
     f = write_surface(tmp_path / "f.ply", ph.femur)
     p = write_surface(tmp_path / "p.ply", ph.pelvis)
-    full = cartilage_stage(f, p, tmp_path / "full", CartilageOptions(
-        override(HipParams(), {"bone_mesh.mode": "full"})))
-    graded = cartilage_stage(f, p, tmp_path / "graded", CartilageOptions(
-        override(HipParams(), {"bone_mesh.joint_size": "2.0"})))
+    full_b = bones_stage(f, p, tmp_path / "full_b", BonesOptions(
+        override(HipParams(), {"bone_mesh.mode": "full"}).bone_mesh))
+    graded_b = bones_stage(f, p, tmp_path / "graded_b", BonesOptions(
+        override(HipParams(), {"bone_mesh.joint_size": "2.0"}).bone_mesh))
+    assert [x.name for x in graded_b.written] == ["femur.ply", "pelvis.ply", "bones.json"]
     # full: the cleaned bone is written as it was read
     cleaned, _ = read_surface(f)
-    written, _ = read_surface(tmp_path / "full" / "femur.ply")
+    written, _ = read_surface(tmp_path / "full_b" / "femur.ply")
     assert np.array_equal(written.points, cleaned.points)
     assert np.array_equal(written.faces, cleaned.faces)
-    assert full.summary["bone_mesh"] == {"mode": "full"}
-    # graded: the adapted bone is the bone of the cartilage folder, reported in measures
-    measures = json.loads((tmp_path / "graded" / "measures.json").read_text())
-    rep = measures["bone_mesh"]["femur"]
-    assert measures["bone_mesh"]["mode"] == "graded"
-    assert rep["faces_out"] == graded.value.femur.n_faces != cleaned.n_faces
+    assert full_b.summary["bone_mesh"] == {"mode": "full"}
+    # graded: the adapted bone is written, reported in bones.json
+    record = json.loads((tmp_path / "graded_b" / "bones.json").read_text())
+    rep = record["bone_mesh"]["femur"]
+    assert record["bone_mesh"]["mode"] == "graded" and record["inputs"]["femur"] == str(f)
+    assert rep["faces_out"] == graded_b.value.femur.n_faces == record["bones"]["femur"]
+    assert rep["faces_out"] != cleaned.n_faces
+    # the cartilage stage uses the bones as given: the graded bones stay exactly as written
+    full = cartilage_stage(tmp_path / "full_b" / "femur.ply", tmp_path / "full_b" /
+                           "pelvis.ply", tmp_path / "full", CartilageOptions(units="mm"))
+    graded = cartilage_stage(tmp_path / "graded_b" / "femur.ply", tmp_path / "graded_b" /
+                             "pelvis.ply", tmp_path / "graded", CartilageOptions(units="mm"))
+    assert np.array_equal(graded.value.femur.points, graded_b.value.femur.points)
+    assert np.array_equal(graded.value.femur.faces, graded_b.value.femur.faces)
     assert np.array_equal(graded.value.femoral.bone.points, graded.value.femur.points)
-    assert "[bone_mesh]" in (tmp_path / "graded" / "params.toml").read_text()
     # the cartilage comes out much the same
     for a, b in ((full.value.femoral_measures, graded.value.femoral_measures),
                  (full.value.acetabular_measures, graded.value.acetabular_measures)):
         assert abs(a.coverage_area - b.coverage_area) < 0.1 * a.coverage_area
         assert abs(a.mean_thickness - b.mean_thickness) < 0.1 * a.mean_thickness
+
+
+def test_bones_folder_is_trusted_only_with_its_record(tmp_path):
+    from cargen_fe.meshing.bone_store import bone_files
+
+    ph = phantom(3.0)
+    f = write_surface(tmp_path / "f.ply", ph.femur)
+    p = write_surface(tmp_path / "p.ply", ph.pelvis)
+    s = write_surface(tmp_path / "s.ply", ph.pelvis)
+    out = tmp_path / "b"
+    opt = BonesOptions(override(HipParams(), {"bone_mesh.mode": "full"}).bone_mesh)
+    bones_stage(f, p, out, opt, sacrum=s)
+    assert set(bone_files(out)) == {"femur", "pelvis", "sacrum"}
+    bones_stage(f, p, out, opt)  # again without the sacrum: the old one goes
+    assert set(bone_files(out)) == {"femur", "pelvis"} and not (out / "sacrum.ply").exists()
+    (out / "bones.json").unlink()
+    with pytest.raises(InputError, match="no bones.json"):
+        bone_files(out)
 
 
 # ----------------------------------------------------------------------------- defects

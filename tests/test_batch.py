@@ -241,7 +241,7 @@ def test_cohort_run_local_cluster(local_run, cohort):
         assert r["status"] == "ok" and r["failed_stage"] is None, r
         assert r["elements"] > 1000 and r["quality"] == "pass"
         assert r["femoral_coverage_mm2"] > 1000 and r["min_gap_mm"] == pytest.approx(2, abs=0.5)
-        assert all(r[f"seconds_{s}"] > 0 for s in ("cartilage", "mesh", "feb"))
+        assert all(r[f"seconds_{s}"] > 0 for s in ("bones", "cartilage", "mesh", "feb"))
         assert (out / sid / "3_feb" / "model.feb").exists()
     # the biggest head has the most cartilage on both sides
     for side in ("femoral_coverage_mm2", "acetabular_coverage_mm2"):
@@ -278,8 +278,8 @@ def test_rerun_skips_what_finished(local_run, cohort, client):
     assert [r["status"] for r in rows] == ["ok", "ok", "ok", "failed"]
     for sid in PHANTOMS:
         st = _status(out, sid)
-        assert [s["status"] for s in st["stages"]] == ["skipped"] * 3, st
-    assert _status(out, BROKEN)["stages"][0]["status"] == "failed"
+        assert [s["status"] for s in st["stages"]] == ["skipped"] * 4, st
+    assert [s["status"] for s in _status(out, BROKEN)["stages"]] == ["skipped", "failed"]
 
 
 def test_worker_killed_in_the_mesh_stage(cohort, client, local_run, tmp_path):
@@ -388,14 +388,14 @@ def test_solve_columns_with_a_fake_febio(cohort, local_run, client, tmp_path, fe
         assert r["status"] == "ok" and r["solve_status"] == "normal", r
         assert r["contact_pressure_max_MPa"] > 0 and r["von_mises_p95_MPa"] > 0
         assert r["contact_pressure_p95_MPa"] <= r["contact_pressure_max_MPa"]
-        assert [s["status"] for s in _status(out, "s1")["stages"]] == ["ran"] * 4
+        assert [s["status"] for s in _status(out, "s1")["stages"]] == ["ran"] * 5
 
         _set_worker_env(client, FAKE_FEBIO_MODE="error")
         r = run_batch(sub, out, solve(timeout=3000), client=client)[0]  # a new solve only
         assert r["status"] == "failed" and r["failed_stage"] == "solve"
         assert r["exit_class"] == "check failed" and r["solve_status"] is None
         assert [s["status"] for s in _status(out, "s1")["stages"]] == [
-            "skipped", "skipped", "skipped", "failed"]
+            "skipped", "skipped", "skipped", "skipped", "failed"]
 
         with pytest.raises(FebioNotFoundError, match="find no FEBio"):
             run_batch(sub, out, solve(febio=str(tmp_path / "nothing")), client=client)
@@ -469,7 +469,7 @@ def test_distributed_cluster_as_a_user_runs_it(cohort, local_run, tmp_path):
                                capture_output=True, text=True, timeout=TIMEOUT)
         assert again.returncode == 1, again.stderr[-3000:]
         for sid in PHANTOMS:
-            assert [s["status"] for s in _status(out, sid)["stages"]] == ["skipped"] * 3
+            assert [s["status"] for s in _status(out, sid)["stages"]] == ["skipped"] * 4
     finally:
         _stop(procs)
     assert all(p.poll() is not None for p in procs)

@@ -1,4 +1,4 @@
-"""The cartilage and demo subcommands."""
+"""The bones, cartilage and demo subcommands."""
 
 from __future__ import annotations
 
@@ -45,23 +45,33 @@ def test_cartilage_params_and_set(tmp_path, bones, capsys):
     assert "delta = 4.0" in text and "delta = 3.5" in text
 
 
-def test_cartilage_bone_mesh_flag(tmp_path, bones, capsys):
+def test_bones_command_graded_and_full(tmp_path, bones, capsys):
     from cargen_fe.io import read_surface
 
     out = tmp_path / "full"
-    assert main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(out), "--bone-mesh",
+    assert main(["bones", str(bones[0]), str(bones[1]), "-o", str(out), "--bone-mesh",
                  "full", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["bone_mesh"] == {"mode": "full"}
-    assert 'mode = "full"' in (out / "params.toml").read_text()
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["bone_mesh"] == {"mode": "full"}
     cleaned, _ = read_surface(bones[0])
     written, _ = read_surface(out / "femur.ply")
-    assert written.n_faces == cleaned.n_faces
+    assert written.n_faces == cleaned.n_faces == summary["faces"]["femur"]
     out = tmp_path / "graded"
-    assert main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(out), "--set",
-                 "bone_mesh.joint_size=2.5", "--json"]) == 0
-    bm = json.loads(capsys.readouterr().out)["bone_mesh"]
+    assert main(["bones", str(bones[0]), str(bones[1]), "-o", str(out), "--set",
+                 "bone_mesh.joint_size=2.5"]) == 0
+    text = capsys.readouterr().out
+    assert "femur:" in text and "Hausdorff" in text and f"to {out}/" in text
+    bm = json.loads((out / "bones.json").read_text())["bone_mesh"]
     assert bm["mode"] == "graded" and bm["femur"]["joint_size"] == 2.5
     assert bm["femur"]["faces_out"] < bm["femur"]["faces_in"] == cleaned.n_faces
+    # the cartilage command takes the graded bones as they are
+    cart = tmp_path / "cart"
+    assert main(["cartilage", str(out / "femur.ply"), str(out / "pelvis.ply"), "-o",
+                 str(cart), "-q"]) == 0
+    assert read_surface(cart / "femur.ply")[0].n_faces == bm["femur"]["faces_out"]
+    with pytest.raises(SystemExit) as exc:  # not a cartilage option any more
+        main(["cartilage", str(bones[0]), str(bones[1]), "-o", str(cart), "--bone-mesh", "full"])
+    assert exc.value.code == 2
 
 
 @pytest.mark.parametrize("problem", ["missing", "empty", "bad_set", "empty_step"])

@@ -151,9 +151,9 @@ def test_rotation_is_written_as_math_of_the_initial_coordinates(tmp_path):
 
 
 def test_pipeline_with_the_sacrum_then_without(tmp_path):
-    """The sacrum is an input of the cartilage stage (a rerun skips it, a run without it
-    redoes it and removes the old layer, which the mesh stage would otherwise pick up); the
-    six-part mesh and model are in the demo test below."""
+    """The sacrum is an input of the bones and the cartilage stage (a rerun skips them, a run
+    without it redoes them and removes the old layer and bone, which the mesh stage would
+    otherwise pick up); the six-part mesh and model are in the demo test below."""
     ph = phantom(4.0)
     femur = write_surface(tmp_path / "femur.ply", ph.femur)
     pelvis = write_surface(tmp_path / "pelvis.ply", ph.pelvis)
@@ -167,12 +167,16 @@ def test_pipeline_with_the_sacrum_then_without(tmp_path):
     layer = out / "1_cartilage" / "sacroiliac"
     assert (layer / "sacroiliac_cartilage.ply").is_file() and (layer / "gap.npz").is_file()
     prov = json.loads((out / "1_cartilage" / "provenance.json").read_text())
-    assert "gap_params_toml" in prov["config"] and str(sacrum) in prov["inputs"]
+    assert "gap_params_toml" in prov["config"]
+    assert str(out / "0_bones" / "sacrum.ply") in prov["inputs"]
+    prov = json.loads((out / "0_bones" / "provenance.json").read_text())
+    assert str(sacrum) in prov["inputs"]
     again = run_pipeline(femur, pelvis, out, PipelineOptions(), sacrum=sacrum,
                          stop_after="cartilage")
-    assert again.stages["cartilage"].status == "skipped"
+    assert again.stages["cartilage"].status == again.stages["bones"].status == "skipped"
     plain = run_pipeline(femur, pelvis, out, PipelineOptions(), stop_after="cartilage")
     assert plain.stages["cartilage"].status == "ran" and not layer.exists()
+    assert not (out / "0_bones" / "sacrum.ply").exists()
     prov = json.loads((out / "1_cartilage" / "provenance.json").read_text())
     assert "gap_params_toml" not in prov["config"]
 

@@ -18,13 +18,19 @@ pytestmark = [pytest.mark.slow, pytest.mark.needs_shared]
 
 @functools.lru_cache(maxsize=4)
 def _stages(hip_dir: str, tmp: str, which: str):
-    """Cartilage + mesh stages of the shared hip (``which``: graded, full, up4)."""
+    """Bones + cartilage + mesh stages of the shared hip (``which``: graded, full, up4)."""
     import igl
 
     from cargen_fe.cartilage.params import HipParams
     from cargen_fe.config import override
     from cargen_fe.io import read_raw_surface, write_surface
-    from cargen_fe.stages import CartilageOptions, cartilage_stage, mesh_stage
+    from cargen_fe.stages import (
+        BonesOptions,
+        CartilageOptions,
+        bones_stage,
+        cartilage_stage,
+        mesh_stage,
+    )
     from cargen_fe.surface import Surface
 
     d, out = Path(hip_dir), Path(tmp) / which
@@ -38,10 +44,12 @@ def _stages(hip_dir: str, tmp: str, which: str):
         femur, pelvis = files
     mode = "full" if which == "full" else "graded"
     params = override(HipParams(), {"bone_mesh.mode": mode})
-    cart = cartilage_stage(femur, pelvis, out / "1_cartilage", CartilageOptions(params))
+    bones = bones_stage(femur, pelvis, out / "0_bones", BonesOptions(params.bone_mesh))
+    cart = cartilage_stage(out / "0_bones" / "femur.ply", out / "0_bones" / "pelvis.ply",
+                           out / "1_cartilage", CartilageOptions(params))
     mesh = mesh_stage(out / "1_cartilage", out / "2_mesh", histograms=False) if (
         which != "full") else None
-    return cart, mesh
+    return bones, cart, mesh
 
 
 @pytest.fixture(scope="module")
@@ -53,12 +61,12 @@ def run(hip_dir, tmp_path_factory):
 def test_adapted_bones(run, hip_dir):
     from cargen_fe.io import read_surface
 
-    cart, _ = run("graded")
+    bones, cart, _ = run("graded")
     hip = cart.value
     p = hip.params.bone_mesh
     for key, bone, other in (("femur", hip.femur, hip.pelvis), ("pelvis", hip.pelvis,
                                                                 hip.femur)):
-        rep = cart.summary["bone_mesh"][key]
+        rep = bones.summary["bone_mesh"][key]
         assert bone.is_closed and bone.is_edge_manifold and bone.is_consistently_oriented
         assert len(intersecting_pairs(bone.points, bone.faces, exclude_shared=False)) == 0
         seg, _ = read_surface(hip_dir / ("lfemur.stl" if key == "femur" else "lpelvis.stl"))
@@ -73,8 +81,8 @@ def test_adapted_bones(run, hip_dir):
 
 
 def test_cartilage_on_graded_bones_matches_full(run):
-    graded, _ = run("graded")
-    full, _ = run("full")
+    _, graded, _ = run("graded")
+    _, full, _ = run("full")
     for a, b in ((full.value.femoral_measures, graded.value.femoral_measures),
                  (full.value.acetabular_measures, graded.value.acetabular_measures)):
         assert abs(b.coverage_area - a.coverage_area) < 0.05 * a.coverage_area, a.name
@@ -84,8 +92,8 @@ def test_cartilage_on_graded_bones_matches_full(run):
 
 
 def test_graded_meshes_pass_and_size_follows_the_joint(run):
-    _, mesh = run("graded")
-    _, mesh_up = run("up4")
+    _, _, mesh = run("graded")
+    _, _, mesh_up = run("up4")
     assert mesh.value.passed and mesh_up.value.passed
     n = sum(p.n_cells for p in mesh.value.parts)
     n_up = sum(p.n_cells for p in mesh_up.value.parts)

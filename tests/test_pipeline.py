@@ -30,8 +30,8 @@ def bones(tmp_path):
 def test_pipeline_end_to_end_and_resume(tmp_path, bones):
     out = tmp_path / "out"
     res = run_pipeline(*bones, out, PipelineOptions())
-    assert [s.status for s in res.stages.values()] == ["ran", "ran", "ran"]
-    for folder in ("1_cartilage", "2_mesh", "3_feb"):
+    assert [s.status for s in res.stages.values()] == ["ran", "ran", "ran", "ran"]
+    for folder in ("0_bones", "1_cartilage", "2_mesh", "3_feb"):
         prov = json.loads((out / folder / "provenance.json").read_text())
         assert prov["inputs"] and prov["versions"]["cargen_fe"]
     assert (out / "3_feb" / "model.feb").exists()
@@ -42,18 +42,27 @@ def test_pipeline_end_to_end_and_resume(tmp_path, bones):
     assert not errors_of(validate_feb(out / "3_feb" / "model.feb"))
 
     again = run_pipeline(*bones, out, PipelineOptions())
-    assert [s.status for s in again.stages.values()] == ["skipped"] * 3
+    assert [s.status for s in again.stages.values()] == ["skipped"] * 4
     assert again.stages["cartilage"].summary == res.stages["cartilage"].summary
 
-    # a changed parameter reruns the cartilage stage and, as its output changed, the rest
+    # a changed parameter reruns the cartilage stage and, as its output changed, the rest;
+    # the bones stage does not depend on it
     p = PipelineOptions(CartilageOptions(override(HipParams(), {"femoral.trim_width": 3.0})))
     third = run_pipeline(*bones, out, p)
+    assert third.stages["bones"].status == "skipped"
     assert third.stages["cartilage"].status == "ran"
     assert third.stages["cartilage"].summary != res.stages["cartilage"].summary
     assert third.stages["mesh"].status == "ran"
 
     forced = run_pipeline(*bones, out, PipelineOptions(force=True), stop_after="cartilage")
     assert forced.stages["cartilage"].status == "ran" and "mesh" not in forced.stages
+
+    # a changed bone size reruns the bones stage, and the cartilage on the new bones
+    p = PipelineOptions(CartilageOptions(override(HipParams(), {"bone_mesh.joint_size": 2.0})))
+    fourth = run_pipeline(*bones, out, p, stop_after="cartilage")
+    assert [s.status for s in fourth.stages.values()] == ["ran", "ran"]
+    assert (fourth.stages["bones"].summary["faces"]["pelvis"]
+            < res.stages["bones"].summary["faces"]["pelvis"])
 
 
 def test_failure_in_a_middle_stage_keeps_earlier_outputs(tmp_path, bones, monkeypatch):
@@ -85,11 +94,11 @@ def test_cli_run_json_and_exit_codes(tmp_path, bones, capsys):
     rc = main(["run", str(bones[0]), str(bones[1]), "-o", str(out), "--json"])
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data["stages"]) == {"cartilage", "mesh", "feb"}
+    assert set(data["stages"]) == {"bones", "cartilage", "mesh", "feb"}
     assert data["stages"]["feb"]["summary"]["elements"] > 1000
     rc = main(["run", str(tmp_path / "missing.stl"), str(bones[1]), "-o", str(out)])
     err = capsys.readouterr().err
-    assert rc == 2 and "stage 'cartilage' failed" in err and "missing.stl" in err
+    assert rc == 2 and "stage 'bones' failed" in err and "missing.stl" in err
     assert main([]) == 2
 
 
@@ -128,6 +137,9 @@ def test_run_stage_needs_a_finished_stage_before_it(tmp_path, coarse_bones):
     from cargen_fe.pipeline import run_stage
 
     out = tmp_path / "out"
+    with pytest.raises(PipelineError, match="the bones stage has not finished"):
+        run_stage("cartilage", *coarse_bones, out, _full())
+    assert run_stage("bones", *coarse_bones, out, _full()).status == "ran"
     assert run_stage("cartilage", *coarse_bones, out, _full()).status == "ran"
     assert run_stage("cartilage", *coarse_bones, out, _full()).status == "skipped"
     (out / "1_cartilage" / "provenance.json").unlink()  # as if killed before the record
@@ -152,7 +164,7 @@ def test_a_half_written_stage_is_redone(tmp_path, coarse_bones, monkeypatch):
     (mesh / "histograms" / ".femur_bone_min_dihedral.abcd_234.tmp.png").write_bytes(b"")
     (mesh / ".staging-x1y2").mkdir()
     again = run_pipeline(*coarse_bones, out, _full())
-    assert [s.status for s in again.stages.values()] == ["skipped", "ran", "skipped"]
+    assert [s.status for s in again.stages.values()] == ["skipped", "skipped", "ran", "skipped"]
     assert npz.read_bytes() == good  # deterministic, so the model stays valid
     assert not [p for p in mesh.rglob(".*")]
     assert again.stages["mesh"].summary["quality"] == first.stages["mesh"].summary["quality"]

@@ -152,6 +152,11 @@ def _dashboard(client: Client) -> str | None:
     return link
 
 
+def _address(client: Client) -> str:
+    """The scheduler address of a client (``"?"`` when it has none)."""
+    return str(getattr(client.scheduler, "address", "?"))
+
+
 def _slots(client: Client) -> int:
     workers = client.scheduler_info().get("workers", {})
     return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
@@ -164,7 +169,7 @@ def _connect(opt: BatchOptions, client: Client | None) -> Iterator[_Connection]:
     from distributed import Client, LocalCluster
 
     if client is not None:
-        yield _Connection(client, f"the given Dask client ({client.scheduler.address})",
+        yield _Connection(client, f"the given Dask client ({_address(client)})",
                           _slots(client), opt.febio_threads, _dashboard(client))
         return
     if opt.scheduler:
@@ -174,7 +179,7 @@ def _connect(opt: BatchOptions, client: Client | None) -> Iterator[_Connection]:
         except (OSError, TimeoutError) as exc:
             raise InputError(f"cannot reach the Dask scheduler {opt.scheduler}: {exc}") from None
         try:
-            yield _Connection(c, f"the Dask cluster at {c.scheduler.address}", _slots(c),
+            yield _Connection(c, f"the Dask cluster at {_address(c)}", _slots(c),
                               opt.febio_threads, _dashboard(c))
         finally:
             c.close()

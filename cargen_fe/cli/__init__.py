@@ -22,8 +22,8 @@ from .._version import __version__
 from ..errors import CargenError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS = ["demo", "run", "cartilage", "gap", "mesh", "check", "feb", "solve", "report",
-               "batch"]
+SUBCOMMANDS = ["demo", "run", "bones", "cartilage", "gap", "mesh", "check", "feb", "solve",
+               "report", "batch"]
 
 #: Exit codes.
 EXIT_OK = 0

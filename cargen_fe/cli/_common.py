@@ -16,7 +16,8 @@ from ..config import load_toml_overrides, override, parse_assignment, sections
 from ..errors import InputError
 from ..febio.scenario import Scenario, load_scenario
 
-__all__ = ["add_output_flags", "add_param_flags", "add_units_flag", "add_bone_mesh_flag",
+__all__ = ["add_hip_inputs", "add_output_flags", "add_param_flags", "add_units_flag",
+           "add_bone_mesh_flag",
            "add_scenario_flags", "params_from_args", "scenario_from_args", "gap_params_from_args",
            "emit", "say"]
 
@@ -29,6 +30,14 @@ def add_output_flags(p: argparse.ArgumentParser) -> None:
                    help="print a machine-readable JSON summary on stdout (nothing else)")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="print only warnings and errors")
+
+
+def add_hip_inputs(p: argparse.ArgumentParser) -> None:
+    """``FEMUR PELVIS -o OUTDIR`` (the output folder required)."""
+    p.add_argument("femur", type=Path, help="femur surface (STL, OBJ, PLY, OFF, VTK, VTU, ...)")
+    p.add_argument("pelvis", type=Path, help="pelvis (hemipelvis) surface")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR",
+                   help="folder to write into (created if missing)")
 
 
 def add_param_flags(p: argparse.ArgumentParser, *, scenario: bool = False) -> None:

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ._common import (
-    add_bone_mesh_flag,
+    add_hip_inputs,
     add_output_flags,
     add_param_flags,
     emit,
@@ -19,15 +18,12 @@ HELP = "generate femoral and acetabular cartilage from femur and pelvis surfaces
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
-        "cartilage", help=HELP, description=HELP + ". Writes the cleaned bones, the closed "
+        "cartilage", help=HELP, description=HELP + " (used as given: 'cargen-fe bones' first "
+        "adapts them to the joint, as run does). Writes the cleaned bones, the closed "
         "cartilage surfaces, their bone-side and articulating surfaces (PLY), the exact arrays "
         "(cartilage.npz), the parameters used (params.toml) and the measures (measures.json).")
-    p.add_argument("femur", type=Path, help="femur surface (STL, OBJ, PLY, OFF, VTK, VTU, ...)")
-    p.add_argument("pelvis", type=Path, help="pelvis (hemipelvis) surface")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR",
-                   help="folder to write into (created if missing)")
+    add_hip_inputs(p)
     add_param_flags(p)
-    add_bone_mesh_flag(p)
     p.add_argument("--picture", action="store_true",
                    help="also render cartilage.png (bones with cartilage thickness)")
     add_output_flags(p)

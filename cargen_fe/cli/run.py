@@ -17,7 +17,8 @@ from ._common import (
     scenario_from_args,
 )
 
-HELP = "run the whole pipeline: cartilage, meshes, quality gate, .feb (and --solve)"
+HELP = ("run the whole pipeline: bones, cartilage, meshes, quality gate, .feb (and "
+        "--solve)")
 BOTH = ("params", "scenario", "gap")
 
 
@@ -41,8 +42,8 @@ def add_pipeline_flags(p: argparse.ArgumentParser) -> None:
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser("run", help=HELP, description=HELP + ". Each stage writes its own "
-                       "subfolder (1_cartilage, 2_mesh, 3_feb, 4_solve) with provenance.json; "
-                       "a rerun skips unchanged stages.")
+                       "subfolder (0_bones, 1_cartilage, 2_mesh, 3_feb, 4_solve) with "
+                       "provenance.json; a rerun skips unchanged stages.")
     p.add_argument("femur", type=Path, help="femur surface file")
     p.add_argument("pelvis", type=Path, help="pelvis surface file")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR")
@@ -75,6 +76,13 @@ def summary_table(result) -> str:
     """One table at the end: cartilage measures, meshes and quality, and results."""
     lines = []
     st = result.stages
+    if "bones" in st:
+        bm = st["bones"].summary.get("bone_mesh", {})
+        graded = [f"{k} {b['faces_in']} -> {b['faces_out']} faces (Hausdorff "
+                  f"{b['hausdorff']:.2f} mm, mean {b['mean_distance']:.3f} mm)"
+                  for k, b in bm.items() if isinstance(b, dict)]
+        if graded:
+            lines.append("graded bones: " + "; ".join(graded))
     if "cartilage" in st:
         m = st["cartilage"].summary
         lines.append(f"{'cartilage':<12}{'area mm^2':>10}{'mean mm':>9}{'max mm':>8}")
@@ -88,12 +96,6 @@ def summary_table(result) -> str:
                          f"{si['mean_thickness']:>9.2f}{si['max_thickness']:>8.2f}")
         lines.append(f"contact area {m['contact_area']:.0f} mm^2, min bone gap "
                      f"{m['min_bone_distance']:.2f} mm")
-        bm = m.get("bone_mesh", {})
-        graded = [f"{k} {b['faces_in']} -> {b['faces_out']} faces (Hausdorff "
-                  f"{b['hausdorff']:.2f} mm, mean {b['mean_distance']:.3f} mm)"
-                  for k, b in bm.items() if isinstance(b, dict)]
-        if graded:
-            lines.append("graded bones: " + "; ".join(graded))
     if "mesh" in st:
         lines.append("")
         lines.append(f"{'part':<13}{'elements':>10}{'min dihedral':>14}{'max dihedral':>14}"

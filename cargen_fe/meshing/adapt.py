@@ -266,10 +266,6 @@ def adapt_bones(femur: Surface, pelvis: Surface, params: BoneMeshParams, *,
     self-intersections, or it is not edge-manifold) is kept as segmented, with a warning and
     the reason in its report's ``note``: the mesh stage then treats it as ``full`` does.
 
-    A bone that cannot be adapted (its remeshed surface cannot be cleared of
-    self-intersections, or it is not edge-manifold) is kept as segmented, with a warning and
-    the reason in its report's ``note``: the mesh stage then treats it as ``full`` does.
-
     Returns
     -------
     AdaptedBones
