@@ -27,6 +27,7 @@ from ._atomic import remove_stale_temporaries
 from .cartilage.gap_params import gap_params_to_toml
 from .cartilage.params import params_to_toml
 from .errors import CargenError, PipelineError
+from .febio.progress import STEP_EVENTS, SolveProgress, describe
 from .febio.runner import febio_version, find_febio
 from .febio.scenario import Scenario, scenario_to_toml
 from .meshing.hip import HipMeshOptions
@@ -145,19 +146,15 @@ def _mesh_config(m: HipMeshOptions) -> dict[str, Any]:
             "grading": m.grading, "thresholds": asdict(m.thresholds)}
 
 
-def _solve_progress(say: Progress) -> Callable[[float, float | None], None]:
-    """Lines like ``[solve] FEBio t = 0.35 of 1 (35%)``, at most every 10 %."""
-    last = [-1.0]
+def _solve_progress(say: Progress) -> Callable[[SolveProgress], None]:
+    """One line per time step: ``[solve] FEBio t = 0.35 of 1 (35%): step 7 converged (...);
+    3:10 elapsed, about 5:40 left`` (and a line for each failed attempt and retry)."""
 
-    def on_time(t: float, final: float | None) -> None:
-        frac = t / final if final else None
-        if frac is not None and frac < 1.0 and frac - last[0] < 0.1:
-            return
-        last[0] = frac if frac is not None else last[0]
-        of = f" of {final:g} ({100 * frac:.0f}%)" if frac is not None else ""
-        say(f"[solve] FEBio t = {t:g}{of}")
+    def on_event(p: SolveProgress) -> None:
+        if p.event in STEP_EVENTS and p.event != "finished":
+            say(f"[solve] {describe(p)}")
 
-    return on_time
+    return on_event
 
 
 def _finished(folder: Path) -> bool:
@@ -176,7 +173,8 @@ def stage_names(options: PipelineOptions | None = None) -> list[str]:
 def run_stage(name: str, femur: str | Path, pelvis: str | Path, outdir: str | Path,
               options: PipelineOptions | None = None, *,
               progress: Progress | None = None,
-              sacrum: str | Path | None = None) -> StageResult:
+              sacrum: str | Path | None = None,
+              solve_progress: Callable[[SolveProgress], None] | None = None) -> StageResult:
     """Run one named stage of one subject, with provenance; skipped when unchanged.
 
     The unit both :func:`run_pipeline` and the cohort runner (:mod:`cargen_fe.batch`, one
@@ -196,6 +194,9 @@ def run_stage(name: str, femur: str | Path, pelvis: str | Path, outdir: str | Pa
         Receives one line per event.
     sacrum : path-like, optional
         The subject's sacrum (see :func:`run_pipeline`).
+    solve_progress : callable, optional
+        Receives every :class:`~cargen_fe.febio.progress.SolveProgress` event of the solve
+        stage (see :func:`run_pipeline`).
 
     Returns
     -------
@@ -262,7 +263,8 @@ def run_stage(name: str, femur: str | Path, pelvis: str | Path, outdir: str | Pa
                           opt.solver.renderer)
 
     def solve(folder: Path) -> StageOutput:
-        out = stages.solve_stage(feb_path, folder, solver, progress=_solve_progress(say))
+        out = stages.solve_stage(feb_path, folder, solver,
+                                 progress=solve_progress or _solve_progress(say))
         say(f"[solve] {out.summary['message']}")
         return out
 
@@ -275,7 +277,9 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
                  options: PipelineOptions | None = None, *,
                  progress: Progress | None = None,
                  stop_after: str | None = None,
-                 sacrum: str | Path | None = None) -> PipelineResult:
+                 sacrum: str | Path | None = None,
+                 solve_progress: Callable[[SolveProgress], None] | None = None
+                 ) -> PipelineResult:
     """Run the pipeline; see the module docstring.
 
     Parameters
@@ -293,6 +297,10 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
         The sacrum: the sacroiliac layer (pelvis to sacrum) and the sacrum are generated,
         meshed and put in the model, the layer tied to both bones, and the sacrum is driven
         instead of the pelvis (see the README, "The FEBio model with the sacrum").
+    solve_progress : callable, optional
+        Receives every :class:`~cargen_fe.febio.progress.SolveProgress` event of the solve
+        (a progress bar, JSON lines); by default the solve reports one ``[solve]`` line per
+        time step through ``progress``.
 
     Returns
     -------
@@ -306,7 +314,8 @@ def run_pipeline(femur: str | Path, pelvis: str | Path, outdir: str | Path,
     opt = options or PipelineOptions()
     res = PipelineResult(Path(outdir))
     for name in stage_names(opt):
-        result = run_stage(name, femur, pelvis, outdir, opt, progress=progress, sacrum=sacrum)
+        result = run_stage(name, femur, pelvis, outdir, opt, progress=progress, sacrum=sacrum,
+                           solve_progress=solve_progress)
         if result.status == "not run":
             res.notes.append(result.note)
             break

@@ -51,6 +51,7 @@ from .cartilage.store import read_cartilage_dir, write_cartilage_dir
 from .errors import CargenError, InputError, QualityError, ValidationError
 from .febio.gap_writer import write_gap_feb
 from .febio.presolve import presolve_checks
+from .febio.progress import SolveProgress
 from .febio.runner import run_febio
 from .febio.scenario import Scenario, write_scenario
 from .febio.validate import Problem
@@ -494,7 +495,7 @@ def _summary_dict(summary: ResultsSummary, outputs: Outputs) -> dict[str, Any]:
 
 def solve_stage(feb: str | os.PathLike[str], outdir: str | os.PathLike[str] | None = None,
                 options: SolveOptions | None = None, *,
-                progress: Callable[[float, float | None], None] | None = None
+                progress: Callable[[SolveProgress], None] | None = None
                 ) -> StageOutput[ResultsSummary]:
     """Run FEBio on ``feb`` and summarise.
 
@@ -509,7 +510,8 @@ def solve_stage(feb: str | os.PathLike[str], outdir: str | os.PathLike[str] | No
     outdir : path-like, optional
     options : SolveOptions, optional
     progress : callable, optional
-        Called as ``progress(time_reached, final_time)`` after each converged step.
+        Receives a :class:`~cargen_fe.febio.progress.SolveProgress` at every event of the
+        solve (see :func:`~cargen_fe.febio.runner.run_febio`).
 
     Raises
     ------

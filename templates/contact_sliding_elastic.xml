@@ -1,6 +1,6 @@
 		<contact name="$name" type="sliding-elastic" surface_pair="$surface_pair">
 			<laugon>$laugon</laugon>
-			<tolerance>$tolerance</tolerance>
+			<tolerance$tolerance_lc>$tolerance</tolerance>
 			<gaptol>$gaptol</gaptol>
 			<penalty>$penalty</penalty>
 			<auto_penalty>$auto_penalty</auto_penalty>
@@ -16,5 +16,5 @@
 			<maxaug>$maxaug</maxaug>
 			<node_reloc>0</node_reloc>
 			<fric_coeff>0</fric_coeff>
-			<smooth_aug>0</smooth_aug>
+			<smooth_aug>$smooth_aug</smooth_aug>
 		</contact>

@@ -1,6 +1,6 @@
 		<contact name="$name" type="tied-elastic" surface_pair="$surface_pair">
 			<laugon>$laugon</laugon>
-			<tolerance>$tolerance</tolerance>
+			<tolerance$tolerance_lc>$tolerance</tolerance>
 			<gaptol>-1</gaptol>
 			<penalty>$penalty</penalty>
 			<auto_penalty>$auto_penalty</auto_penalty>

@@ -1,6 +1,6 @@
 		<contact name="$name" type="tied-facet-on-facet" surface_pair="$surface_pair">
 			<laugon>$laugon</laugon>
-			<tolerance>$tolerance</tolerance>
+			<tolerance$tolerance_lc>$tolerance</tolerance>
 			<penalty>$penalty</penalty>
 			<minaug>$minaug</minaug>
 			<maxaug>$maxaug</maxaug>

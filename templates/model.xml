@@ -4,8 +4,7 @@
 	<Module type="solid">
 		<units>mm-N-s</units>
 	</Module>
-$control
-	<Material>
+$control	<Material>
 $materials
 	</Material>
 $mesh
@@ -15,10 +14,10 @@ $domains
 	<Boundary>
 $boundary
 	</Boundary>
-	<Contact>
+$rigid	<Contact>
 $contacts
 	</Contact>
-	<LoadData>
+$steps	<LoadData>
 $load_data
 	</LoadData>
 	<Output>

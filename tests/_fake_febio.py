@@ -3,7 +3,9 @@
 Its behaviour comes from environment variables (inherited by the child process):
 
 ``FAKE_FEBIO_MODE``  ``normal`` (replays the blocks_tied_sliding run: log, plot file and
-                     logfiles), ``error`` (replays blocks_error_termination's log),
+                     logfiles), ``slow`` (the same, 0.3 s per time step, output flushed
+                     line by line as FEBio does), ``error`` (replays
+                     blocks_error_termination's log),
                      ``input_error`` (prints parse_error/bad_mat.stdout, writes no log),
                      ``sleep`` (prints a first step, then sleeps), ``crash`` (exits -> no
                      termination line), ``silent`` (writes nothing, exits 1).
@@ -34,27 +36,29 @@ with open("fake_febio_args.txt", "w") as fh:
     fh.write("\n".join(args))
 
 
-def replay(log):
+def replay(log, pause=0.01):
     text = log.read_text()
     with open(stem + ".log", "w") as out:
         for line in text.splitlines(True):
             out.write(line)
             sys.stdout.write(line)
+            if mode == "slow":
+                sys.stdout.flush()
             if "converged at time" in line:
                 sys.stdout.flush()
                 out.flush()
-                time.sleep(0.01)
+                time.sleep(pause)
     sys.stdout.flush()
 
 
-if mode == "normal":
+if mode in ("normal", "slow"):
     folder = src / "blocks_tied_sliding"
     for f in folder.iterdir():
         if f.suffix == ".xplt":
             shutil.copy(f, stem + ".xplt")
         elif f.suffix == ".txt":
             shutil.copy(f, f.name)
-    replay(folder / "model_small.log")
+    replay(folder / "model_small.log", 0.3 if mode == "slow" else 0.01)
     sys.exit(0)
 if mode == "error":
     replay(src / "blocks_error_termination" / "model.log")

@@ -83,7 +83,9 @@ def test_solve_with_fake_febio(model, tmp_path, monkeypatch, febio_fixtures, cap
     rc = main(["solve", str(model), "--febio", str(exe), "--no-pictures"])
     cap = capsys.readouterr()
     assert rc == 0
-    assert "FEBio: t = 1 of 1 (100%)" in cap.err and "finished normally" in cap.err
+    assert "FEBio t = 0.1 of 1 (10%): step 1 converged (10 iterations" in cap.err
+    assert "FEBio t = 1 of 1 (100%): step 10 converged" in cap.err
+    assert "finished normally" in cap.err
     assert "von Mises stress (MPa)" in cap.out
     assert (model.parent / "model_small_summary.json").exists()
 

@@ -290,8 +290,8 @@ def test_load_controller_ids_run_from_one(tmp_path, good):
 
 
 def test_lc_references_a_load_controller(tmp_path, good):
-    _expect(tmp_path, _edit(good, '<value lc="1">', '<value lc="2">'), "load-controller",
-            match='lc="2"')
+    _expect(tmp_path, _edit(good, '<value lc="1">', '<value lc="9">'), "load-controller",
+            match='lc="9"')
 
 
 def test_logfile_references_defined_sets(tmp_path, good):
@@ -337,3 +337,63 @@ def test_schema_alone_accepts_good_and_rejects_bad(good):
 def test_problem_text():
     p = Problem("bad thing", line=12, rule="x")
     assert str(p) == "line 12: error: bad thing [x]" and p.is_error
+
+
+# ---------------------------------------------------------------------------- rigid bodies
+@pytest.fixture(scope="module")
+def good_rigid(tmp_path_factory) -> str:
+    from cargen_fe.config import override
+    from cargen_fe.febio.scenario import Scenario
+
+    s = override(Scenario(), {"materials.bones": "rigid", "load.control": "force",
+                              "load.force": 200.0})
+    path = tmp_path_factory.mktemp("feb") / "rigid.feb"
+    write_feb(blocks_parts(n=(1, 1), layers=(1, 1, 1, 1)), s, path)
+    return path.read_text(encoding="latin-1")
+
+
+def test_rigid_model_is_clean(good_rigid, tmp_path):
+    assert validate_feb(_write(tmp_path, good_rigid)) == []
+
+
+def test_rb_must_name_a_rigid_body(tmp_path, good_rigid):
+    errs = _expect(tmp_path, _edit(good_rigid, "<rb>femur_bone</rb>", "<rb>cartilage</rb>"),
+                   "rigid", match="names no 'rigid body' material")
+    assert "femur_bone, pelvis_bone" in errs[0].message
+    _expect(tmp_path, _edit(good_rigid, "<rb>pelvis_bone</rb>", "<rb>2</rb>"), "rigid")
+    assert validate_feb(_write(tmp_path, _edit(good_rigid, "<rb>pelvis_bone</rb>",
+                                               "<rb>3</rb>"))) == []  # by id also works
+    _expect(tmp_path, _edit(good_rigid, "\t\t\t<rb>femur_bone</rb>\n", ""), "rigid",
+            match="needs <rb>")
+
+
+def test_rigid_dofs_and_load_types(tmp_path, good_rigid):
+    _expect(tmp_path, _edit(good_rigid, "<dof>Rz</dof>", "<dof>z</dof>"), "rigid",
+            match="Rx, Ry, Rz")
+    _expect(tmp_path, _edit(good_rigid, "<dof>z</dof>", "<dof>Rz</dof>"), "rigid",
+            match="x, y, z")
+    _expect(tmp_path, _edit(good_rigid, "<load_type>TARGET</load_type>",
+                            "<load_type>PUSH</load_type>"), "rigid", match="LOAD, FOLLOW")
+    _expect(tmp_path, _edit(good_rigid, "<Ru_dof>1</Ru_dof>", "<Ru_dof>1</Ru_dof><Rq_dof>1"
+                            "</Rq_dof>"), "parameter", match="Rq_dof")
+    _expect(tmp_path, _edit(good_rigid, '<rigid_bc name="femur_fixed"',
+                            '<rigid_lock name="femur_fixed"').replace(
+        "</rigid_bc>\n\t\t<rigid_bc name=\"pelvis_no_rotation\"",
+        "</rigid_lock>\n\t\t<rigid_bc name=\"pelvis_no_rotation\"", 1), "schema")
+
+
+def test_rigid_body_data_lists_rigid_materials(tmp_path, good_rigid):
+    text = re.sub(r'(<rigid_body_data[^>]*>)1,3<', r"\g<1>1,2<", good_rigid)
+    _expect(tmp_path, text, "rigid", match="2 are not")
+
+
+def test_steps(tmp_path, good_rigid):
+    _expect(tmp_path, _edit(good_rigid, '<step id="2"', '<step id="3"'), "step",
+            match="expected 2")
+    _expect(tmp_path, _edit(good_rigid, "\t\t\t</Rigid>\n\t\t</step>\n\t\t<step id=\"2\"",
+                            "\t\t\t</Rigid>\n\t\t\t<Output/>\n\t\t</step>\n\t\t<step id=\"2\""),
+            "step", schema=False, match="unrecognized section <Output>")
+    # a step's parameters are checked like the top-level sections'
+    _expect(tmp_path, _edit(good_rigid, "<opt_iter>", "<optiter>").replace(
+        "</opt_iter>", "</optiter>", 1), "parameter", schema=False, match="optiter")
+    _expect(tmp_path, _edit(good_rigid, 'lc="2"', 'lc="7"'), "load-controller")

@@ -393,3 +393,124 @@ def test_febio_solves_the_default_stance_on_blocks(tmp_path):
     assert area[0, 1] > 50.0  # mm^2 of the 100 mm^2 block face in contact
     stress = _last_block(tmp_path / "stance_stress_femur_cart.txt")
     assert stress.shape[1] == 8 and stress[:, 1].max() > 0
+
+
+# ---------------------------------------------------------------------------- rigid bones
+RIGID = {"materials.bones": "rigid"}
+RIGID_FORCE = {"materials.bones": "rigid", "load.control": "force", "load.force": 300.0,
+               "load.direction": [0.0, 0.6, -0.8]}
+
+
+def _rigid_model(tmp_path, values, name="rigid.feb", **kw):
+    out = tmp_path / name
+    res = write_feb(blocks_parts(**kw), override(Scenario(), values), out)
+    assert feb_schema().validate(_parse(out)), feb_schema().error_log
+    assert validate_feb(out) == []
+    return res, _parse(out).getroot()
+
+
+def test_rigid_bones_model(tmp_path):
+    res, root = _rigid_model(tmp_path, RIGID)
+    assert [s.tag for s in root] == ["Module", "Control", "Material", "Mesh", "MeshDomains",
+                                     "Boundary", "Rigid", "Contact", "LoadData", "Output"]
+    mats = [(m.get("id"), m.get("name"), m.get("type")) for m in root.iter("material")]
+    assert mats == [("1", "femur_bone", "rigid body"), ("2", "cartilage", "neo-Hookean"),
+                    ("3", "pelvis_bone", "rigid body")]
+    assert [d.get("mat") for d in root.iter("SolidDomain")] == [
+        "femur_bone", "cartilage", "cartilage", "pelvis_bone"]
+    # the cartilage bases are rigid nodes of their bone: no ties, no node displacements
+    bcs = [(b.get("type"), b.get("node_set"), b.findtext("rb")) for b in root.iter("bc")]
+    assert bcs == [("rigid", "@surface:femur_cart_base", "femur_bone"),
+                   ("rigid", "@surface:pelvis_cart_base", "pelvis_bone")]
+    assert [c.get("name") for c in root.iter("contact")] == ["joint"]
+    assert [sp.get("name") for sp in root.iter("SurfacePair")] == ["joint"]
+    rb = {r.get("name"): r for r in root.find("Rigid")}
+    fixed = rb["femur_fixed"]
+    assert fixed.get("type") == "rigid_fixed" and fixed.findtext("rb") == "femur_bone"
+    assert all(fixed.findtext(f"{d}_dof") == "1" for d in ("Rx", "Ry", "Rz", "Ru", "Rv", "Rw"))
+    turn = rb["pelvis_no_rotation"]
+    assert [turn.findtext(f"{d}_dof") for d in ("Rx", "Ry", "Rz", "Ru", "Rv", "Rw")] == [
+        "0", "0", "0", "1", "1", "1"]
+    moves = {rb[f"pelvis_load_{d}"].findtext("dof"): float(rb[f"pelvis_load_{d}"]
+                                                          .findtext("value")) for d in "xyz"}
+    assert moves == {"x": 0.0, "y": 0.0, "z": -1.0}
+    assert rb["pelvis_load_z"].find("value").get("lc") == "1"
+    log = root.find("Output/logfile/rigid_body_data")
+    assert log.text == "1,3" and log.get("data").startswith("Fx;Fy;Fz")
+    assert root.find("Output/logfile/node_data") is None
+    assert res.logfiles["rigid bodies"] == "rigid_rigid_bodies.txt"
+    files = sorted(r.get("file") for r in root.iter() if r.get("file"))
+    assert files == sorted(logfile_names("rigid", rigid=True).values())
+
+
+def test_rigid_bones_under_force_control(tmp_path):
+    from cargen_fe.febio.febfile import read_feb_info
+
+    _, root = _rigid_model(tmp_path, RIGID_FORCE, cell_type="penta6")
+    tags = [s.tag for s in root]
+    assert "Control" not in tags and tags.index("Step") == tags.index("Contact") + 1
+    steps = root.findall("Step/step")
+    assert [(s.get("id"), s.get("name")) for s in steps] == [("1", "seat"), ("2", "load")]
+    seat, load = steps
+    assert float(seat.findtext("Control/time_steps")) * float(
+        seat.findtext("Control/step_size")) == pytest.approx(0.1)
+    seat_moves = {r.findtext("dof"): float(r.findtext("value"))
+                  for r in seat.iter("rigid_bc")}
+    assert seat_moves == pytest.approx({"x": 0.0, "y": 0.03, "z": -0.04})  # 0.05 mm along d
+    pushes = {r.findtext("dof"): float(r.findtext("value")) for r in load.iter("rigid_load")}
+    assert pushes == pytest.approx({"Rx": 0.0, "Ry": 180.0, "Rz": -240.0})  # 300 N along d
+    assert {r.findtext("load_type") for r in load.iter("rigid_load")} == {"TARGET"}
+    # the top-level Rigid section holds what every step keeps: the femur and no rotations
+    assert [r.get("name") for r in root.find("Rigid")] == ["femur_fixed", "pelvis_no_rotation"]
+    curves = {lc.get("name"): lc.get("id") for lc in root.iter("load_controller")}
+    assert curves == {"augment": "1", "seat": "2"}
+    assert seat.find(".//value").get("lc") == "2"
+    assert read_feb_info(tmp_path / "rigid.feb").final_time == pytest.approx(1.1)
+
+
+def test_force_control_needs_rigid_bones():
+    with pytest.raises(InputError, match="rigid"):
+        override(Scenario(), {"load.control": "force", "load.force": 100.0})
+    with pytest.raises(InputError, match="force > 0"):
+        override(Scenario(), {**RIGID, "load.control": "force"})
+
+
+def test_augmentation_schedule(tmp_path):
+    """Augment at the full load only (default): the tolerances follow a load curve that is
+    0 before t = 1; augment_from = 0 augments every step (no curve)."""
+    out = tmp_path / "m.feb"
+    write_feb(blocks_parts(), None, out)
+    root = _parse(out).getroot()
+    curves = {lc.get("name"): lc for lc in root.iter("load_controller")}
+    assert list(curves) == ["ramp", "augment"]
+    pts = [tuple(map(float, p.text.split(","))) for p in curves["augment"].iter("pt")]
+    assert pts[0] == (0.0, 0.0) and pts[-1] == (1.0, 1.0) and pts[1][0] < 1.0 == pts[-1][0]
+    tols = {c.get("name"): c.find("tolerance").get("lc") for c in root.iter("contact")}
+    assert tols == {"femur_tie": "2", "pelvis_tie": "2", "joint": "2"}
+    assert root.find("Contact/contact[@name='joint']").findtext("smooth_aug") == "1"
+    every = override(Scenario(), {"sliding.augment_from": 0.0, "tied.augment_from": 0.0,
+                                  "sliding.smooth_aug": False})
+    write_feb(blocks_parts(), every, out)
+    root = _parse(out).getroot()
+    assert [lc.get("name") for lc in root.iter("load_controller")] == ["ramp"]
+    assert all(c.find("tolerance").get("lc") is None for c in root.iter("contact"))
+    assert root.find("Contact/contact[@name='joint']").findtext("smooth_aug") == "0"
+    with pytest.raises(InputError, match="augment_from"):
+        override(Scenario(), {"sliding.augment_from": 1.5})
+
+
+def test_cli_feb_rigid_bones(tmp_path, monkeypatch, capsys):
+    from cargen_fe.cli import main
+    from cargen_fe.meshing.store import write_parts
+
+    mesh = tmp_path / "mesh"
+    write_parts(mesh, blocks_parts(cell_type="penta6"), vtu=False)
+    out = tmp_path / "m.feb"
+    rc = main(["feb", str(mesh), "-o", str(out), "--bones", "rigid", "--load-force", "250",
+               "-q"])
+    assert rc == 0
+    root = _parse(out).getroot()
+    assert root.find("Step") is not None and {m.get("type") for m in root.iter("material")} \
+        == {"rigid body", "neo-Hookean"}
+    scen = (tmp_path / "m.scenario.toml").read_text()
+    assert 'bones = "rigid"' in scen and 'control = "force"' in scen and "force = 250.0" in scen

@@ -184,7 +184,8 @@ def test_pictures_not_blank(folder, tmp_path):
         files = write_pictures(plot, tmp_path / b, "m", backend=b)
         names = sorted(f.name for f in files)
         assert names == ["m_hist_femur_cart.png", "m_hist_pelvis_cart.png",
-                         "m_pressure_femur_cart_top.png", "m_vonmises_femur_cart.png",
+                         "m_pressure_femur_cart_top.png",
+                         "m_pressure_femur_cart_top_nodal.png", "m_vonmises_femur_cart.png",
                          "m_vonmises_pelvis_cart.png"]
         for f in files:
             assert f.stat().st_size > 5000

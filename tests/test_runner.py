@@ -150,19 +150,49 @@ def test_run_normal_with_progress(model, tmp_path, monkeypatch, febio_fixtures):
     exe = make_fake_febio(tmp_path / "bin")
     fake_env(monkeypatch, febio_fixtures, "normal")
     seen = []
-    res = run_febio(model, febio=str(exe), progress=lambda t, f: seen.append((t, f)))
+    res = run_febio(model, febio=str(exe), progress=seen.append)
     assert res.status == NORMAL and res.ok and res.returncode == 0
     assert res.check() is res
     assert res.log_path == model.with_suffix(".log")
     assert res.plot_path == model.with_suffix(".xplt")
     assert res.stdout_path.exists() and "N O R M A L" in res.stdout_path.read_text()
-    assert [t for t, _ in seen] == pytest.approx(list(np.linspace(0.1, 1.0, 10)))
-    assert all(f == pytest.approx(1.0) for _, f in seen)
+    done = [p for p in seen if p.event == "converged"]
+    assert [p.time for p in done] == pytest.approx(list(np.linspace(0.1, 1.0, 10)))
+    assert all(p.final_time == pytest.approx(1.0) for p in seen)
+    assert [p.step for p in done] == list(range(1, 11))
+    assert seen[-1].event == "finished" and seen[-1].termination == "normal"
+    assert res.progress is not None and res.progress.steps_converged == 10
+    assert res.to_dict()["equations"] == 496 and res.to_dict()["reformations"] == 71
     args = (model.parent / "fake_febio_args.txt").read_text().split()
     assert args[:3] == ["-i", "model_small.feb", "-nosplash"] and "-silent" not in args
     assert "-output_negative_jacobians=20" in args  # 4.11 names the failing elements
     assert res.febio_version == "4.11.0"
     assert res.to_dict()["status"] == "normal"
+
+
+def test_progress_arrives_while_febio_runs(model, tmp_path, monkeypatch, febio_fixtures):
+    """Events come as FEBio prints them (not at its end), with ticks in between, and the
+    captured output grows while it runs."""
+    monkeypatch.setattr(runner, "TICK_SECONDS", 0.1)
+    exe = make_fake_febio(tmp_path / "bin")
+    fake_env(monkeypatch, febio_fixtures, "slow")  # 0.3 s per time step, 10 steps
+    seen: list = []
+    sizes: list[int] = []
+
+    def on_event(p):
+        seen.append((time.monotonic(), p))
+        if p.event == "converged" and p.step == 2:
+            sizes.append((model.parent / "model_small.stdout.txt").stat().st_size)
+
+    res = run_febio(model, febio=str(exe), progress=on_event)
+    end = time.monotonic()
+    assert res.ok
+    first = next(t for t, p in seen if p.event == "converged")
+    assert end - first > 1.5  # the first step was reported while nine were still to come
+    assert sizes and sizes[0] > 1000  # model_small.stdout.txt is written as it goes
+    ticks = [p for _, p in seen if p.event == "tick"]
+    assert len(ticks) >= 5 and all(p.elapsed > 0 for p in ticks)
+    assert ticks[-1].remaining is not None
 
 
 def test_run_error_termination(model, tmp_path, monkeypatch, febio_fixtures):

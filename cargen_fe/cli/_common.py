@@ -132,6 +132,12 @@ def add_scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="bone-cartilage contact (default tied-elastic)")
     p.add_argument("--sliding", choices=["sliding-elastic", "sliding-facet-on-facet"],
                    help="cartilage-cartilage contact (default sliding-elastic)")
+    p.add_argument("--bones", choices=["deformable", "rigid"],
+                   help="bones as deformable solids tied to the cartilage (default) or as "
+                        "FEBio rigid bodies carrying the cartilage bases (no bone equations)")
+    p.add_argument("--load-force", type=float, metavar="N",
+                   help="push the pelvis with this force in N along --direction instead of "
+                        "the displacement (needs --bones rigid)")
 
 
 def scenario_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("scenario",)
@@ -148,6 +154,11 @@ def scenario_from_args(args: argparse.Namespace, allowed: tuple[str, ...] = ("sc
         values["tied.type"] = args.tied
     if args.sliding is not None:
         values["sliding.type"] = args.sliding
+    if getattr(args, "bones", None) is not None:
+        values["materials.bones"] = args.bones
+    if getattr(args, "load_force", None) is not None:
+        values["load.control"] = "force"
+        values["load.force"] = args.load_force
     values.update(_sets(args, allowed)["scenario"])
     return override(load_scenario(args.scenario), values, what="scenario")
 

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from ..febio.runner import find_febio
     from ..phantom import hip_phantom, sacrum_phantom
     from ..pipeline import PipelineOptions, run_pipeline
-    from .run import options_from_args
+    from .run import options_from_args, solve_progress
 
     out: Path = args.output
     ph = hip_phantom(args.edge)
@@ -80,8 +80,13 @@ def run(args: argparse.Namespace) -> int:
         have_febio = False
     args.solve = have_febio if not args.solve else True
     opts: PipelineOptions = options_from_args(args)
-    result = run_pipeline(femur, pelvis, out, opts, progress=lambda s: say(args, s),
-                          sacrum=sacrum)
+    display = solve_progress(args)
+    try:
+        result = run_pipeline(femur, pelvis, out, opts, progress=lambda s: say(args, s),
+                              sacrum=sacrum, solve_progress=display)
+    finally:
+        if display is not None:
+            display.close()
     text = summary_table(result)
     if args.joints == "all":
         text += "\n" + _pubic_demo(args, out / "pubic", opts)

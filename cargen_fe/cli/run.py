@@ -16,6 +16,7 @@ from ._common import (
     say,
     scenario_from_args,
 )
+from ._progress import solve_display
 
 HELP = "run the whole pipeline: cartilage, meshes, quality gate, .feb (and --solve)"
 BOTH = ("params", "scenario", "gap")
@@ -123,10 +124,23 @@ def exit_code(result) -> int:
     return 0
 
 
+def solve_progress(args: argparse.Namespace):
+    """The solve display of ``run``/``demo``: a bar on a terminal, JSON lines with
+    ``--json``; None for the pipeline's own ``[solve]`` lines (or ``--quiet``)."""
+    display = solve_display(args, prefix="[solve] ")
+    return display if display is not None and display.mode != "lines" else None
+
+
 def run(args: argparse.Namespace) -> int:
     from ..pipeline import run_pipeline
 
-    result = run_pipeline(args.femur, args.pelvis, args.output, options_from_args(args),
-                          progress=lambda s: say(args, s), sacrum=args.sacrum)
+    display = solve_progress(args)
+    try:
+        result = run_pipeline(args.femur, args.pelvis, args.output, options_from_args(args),
+                              progress=lambda s: say(args, s), sacrum=args.sacrum,
+                              solve_progress=display)
+    finally:
+        if display is not None:
+            display.close()
     emit(args, result.to_dict(), summary_table(result))
     return exit_code(result)

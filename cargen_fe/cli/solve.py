@@ -1,8 +1,10 @@
 """``cargen-fe solve model.feb``: run FEBio, then summarise the results.
 
 FEBio runs in the model's folder (or, with ``-o OUTDIR``, on a copy of the model there);
-outputs of an earlier run are removed first. Progress (time reached of the final time) goes
-to stderr. Then the same summary as ``cargen-fe report`` is written and printed.
+outputs of an earlier run are removed first. Progress goes to stderr as FEBio reports it: a
+bar on a terminal (time reached, step, iterations, reformations, elapsed and remaining time),
+one line per time step otherwise, JSON lines with ``--json``. Then the same summary as
+``cargen-fe report`` is written and printed.
 Exit code: 0 normal termination, 1 error termination / time limit / crash, 2 bad input
 (including a model FEBio cannot read), 3 FEBio not found.
 """
@@ -15,6 +17,7 @@ import sys
 
 from ..errors import FebioNotFoundError, InputError
 from ..febio.runner import EXIT_CODES, NOT_FOUND
+from ._progress import solve_display
 from .report import add_output_arguments, emit
 
 __all__ = ["add_parser", "run"]
@@ -38,40 +41,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-class _Progress:
-    """Writes 'FEBio: t = 0.4 of 1 (40%)' to stderr: in place on a terminal, else every 10%."""
-
-    def __init__(self) -> None:
-        self.tty = sys.stderr.isatty()
-        self.last = -1.0
-        self.shown = False
-
-    def __call__(self, t: float, final: float | None) -> None:
-        frac = t / final if final else None
-        if not self.tty and frac is not None and frac < 1.0 and frac - self.last < 0.1:
-            return
-        self.last = frac if frac is not None else self.last
-        of = f" of {final:g} ({100 * frac:.0f}%)" if frac is not None else ""
-        text = f"FEBio: t = {t:g}{of}"
-        if self.tty:
-            sys.stderr.write("\r" + text.ljust(40))
-        else:
-            sys.stderr.write(text + "\n")
-        sys.stderr.flush()
-        self.shown = True
-
-    def done(self) -> None:
-        if self.tty and self.shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 def run(args: argparse.Namespace) -> int:
     from ..stages import SolveOptions, solve_stage
 
     if args.timeout is not None and args.timeout <= 0:
         raise InputError(f"--timeout must be positive, got {args.timeout:g}")
-    progress = None if (args.quiet or args.json) else _Progress()
+    progress = solve_display(args)
     opt = SolveOptions(febio=args.febio, timeout=args.timeout, pictures=args.pictures,
                        vtu=args.vtu, renderer=None if args.renderer == "auto" else args.renderer)
     try:
@@ -84,6 +59,6 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_CODES[NOT_FOUND]
     finally:
         if progress is not None:
-            progress.done()
+            progress.close()
     emit(out.value, out.summary["outputs"], args)
     return int(out.summary["exit_code"])

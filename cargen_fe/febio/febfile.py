@@ -207,6 +207,9 @@ class FebInfo:
         ``Elements`` names in file order.
     plot_variables : tuple of str
         ``<plotfile><var type=>`` names.
+    materials : tuple of (str, str)
+        ``(name, type)`` of each material, in id order (a rigid body's reaction in a
+        ``rigid_body_data`` logfile is listed by its material id).
     """
 
     path: Path
@@ -218,6 +221,7 @@ class FebInfo:
     boundaries: tuple[BoundarySpec, ...]
     domains: tuple[str, ...]
     plot_variables: tuple[str, ...] = ()
+    materials: tuple[tuple[str, str], ...] = ()
 
     @property
     def folder(self) -> Path:
@@ -281,6 +285,8 @@ def read_feb_info(path: str | os.PathLike[str]) -> FebInfo:
     bcs = [BoundarySpec(el.get("name", ""), el.get("type", ""), el.get("node_set", ""))
            for el in root.iter("bc")]
     domains = [el.get("name", f"part{i + 1}") for i, el in enumerate(root.iter("Elements"))]
+    materials = tuple((el.get("name", ""), el.get("type", ""))
+                      for el in root.findall("Material/material"))
     plot_vars: list[str] = []
     for el in root.iter("plotfile"):
         plot_name = el.get("file") or plot_name
@@ -306,4 +312,4 @@ def read_feb_info(path: str | os.PathLike[str]) -> FebInfo:
     return FebInfo(path=path, final_time=final, plot_file=path.parent / plot_name,
                    log_file=path.parent / log_name, logfiles=tuple(logfiles),
                    contacts=tuple(contacts), boundaries=tuple(bcs), domains=tuple(domains),
-                   plot_variables=tuple(plot_vars))
+                   plot_variables=tuple(plot_vars), materials=materials)

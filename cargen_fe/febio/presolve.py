@@ -276,7 +276,10 @@ def presolve_checks(parts: Sequence[Part], scenario=None, *, penetration_tol: fl
     if fc is not None and pc is not None:
         problems += check_penetration(fc, pc, tol=penetration_tol, error_depth=penetration_error)
         problems += check_penetration(pc, fc, tol=penetration_tol, error_depth=penetration_error)
-        disp = scenario.load.displacement if scenario is not None else 1.0
+        disp = 1.0
+        if scenario is not None:  # under force control only the seat is prescribed
+            ld = scenario.load
+            disp = ld.seat if ld.control == "force" else ld.displacement
         problems += check_displacement(fc, pc, disp)
     for pr in problems:
         if pr.severity == "warning":

@@ -2,8 +2,10 @@
 
 Everything that touches the FEBio executable is here (style rule 7): find the binary
 (``--febio PATH``, then ``FEBIO_PATH``, then ``febio4`` on ``PATH``), run it with an argument
-list in the model's folder, echo progress from its standard output, enforce an optional time
-limit, and classify the ending from the ``.log`` and the captured output:
+list in the model's folder, report its progress live from its standard output (read through a
+pipe line by line: FEBio flushes every message; :mod:`cargen_fe.febio.progress` parses it),
+enforce an optional time limit, and classify the ending from the ``.log`` and the captured
+output:
 
 ========================  ======================================================  =====
 status                    meaning                                                 exit
@@ -50,6 +52,7 @@ from ..errors import FebioNotFoundError, InputError, SolverError
 from ..records import Record
 from .febfile import read_feb_info
 from .logfile import FebioLog, parse_febio_log
+from .progress import ProgressReader, SolveProgress
 
 __all__ = [
     "FEBIO_ENV",
@@ -369,6 +372,8 @@ class RunResult:
     stdout_path : Path
         Captured standard output.
     febio_version : str or None
+    progress : SolveProgress or None
+        The last progress snapshot (steps, iterations, reformations, equations).
     """
 
     outcome: RunOutcome
@@ -381,6 +386,7 @@ class RunResult:
     plot_path: Path | None
     stdout_path: Path
     febio_version: str | None = None
+    progress: SolveProgress | None = None
 
     @property
     def status(self) -> str:
@@ -432,10 +438,15 @@ class RunResult:
             "stdout_path": str(self.stdout_path),
             "febio_version": self.febio_version,
         })
+        p = self.progress
+        if p is not None:
+            d.update({"equations": p.equations, "steps_converged": p.steps_converged,
+                      "iterations": p.total_iterations, "reformations": p.total_reformations})
         return d
 
 
-_CONVERGED = re.compile(r"converged at time\s*:\s*([-+]?[\d.]+(?:[eE][-+]?\d+)?)")
+#: Seconds between ``tick`` progress events while FEBio runs.
+TICK_SECONDS = 1.0
 
 
 def _clear_stale(files: Sequence[Path]) -> None:
@@ -475,12 +486,13 @@ def _kill_group(proc: subprocess.Popen, grace: float = 5.0) -> None:
 
 def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
               timeout: float | None = None, workdir: str | os.PathLike[str] | None = None,
-              progress: Callable[[float, float | None], None] | None = None,
+              progress: Callable[[SolveProgress], None] | None = None,
               extra_args: Sequence[str] = (), negative_jacobians: int = 20) -> RunResult:
     """Solve ``feb`` with FEBio and classify the ending.
 
     Outputs of an earlier run of the same model (``.log``, ``.xplt``, ``.dmp``, declared
-    logfiles) are removed first, so a stale result is never taken for this run's.
+    logfiles) are removed first, so a stale result is never taken for this run's. FEBio's
+    standard output is copied line by line (flushed) to ``<stem>.stdout.txt``.
 
     Parameters
     ----------
@@ -493,7 +505,10 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
     workdir : path-like, optional
         Run in this folder on a copy of ``feb`` (default: the model's own folder).
     progress : callable, optional
-        Called as ``progress(time_reached, final_time)`` after every converged step.
+        Called with a :class:`~cargen_fe.febio.progress.SolveProgress` at every event of
+        the solve as FEBio prints it (a time step begins, an iteration, an augmentation, a
+        step converges or fails, a retry, the end) and with a ``tick`` event every
+        :data:`TICK_SECONDS` in between. Called from two threads, never at the same time.
     extra_args : sequence of str
         More FEBio arguments.
     negative_jacobians : int
@@ -535,7 +550,16 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
     started = time.time()
     t0 = time.perf_counter()
     tail: collections.deque[str] = collections.deque(maxlen=400)
-    reached = [0.0]
+    reader = ProgressReader(final)
+    lock = threading.Lock()
+
+    def report(event: SolveProgress | None) -> None:
+        if event is None or progress is None:
+            return
+        try:
+            progress(event)
+        except Exception:  # a progress display must not kill the run
+            logger.debug("progress callback failed", exc_info=True)
 
     try:
         proc = subprocess.Popen(cmd, cwd=run_dir, stdin=subprocess.DEVNULL,
@@ -550,34 +574,42 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
         with open(stdout_path, "wb") as sink:
             for raw in proc.stdout:
                 sink.write(raw)
+                sink.flush()
                 line = raw.decode("utf-8", errors="replace")
                 tail.append(line)
-                m = _CONVERGED.search(line)
-                if m:
-                    with contextlib.suppress(ValueError):
-                        reached[0] = float(m.group(1))
-                    if progress is not None:
-                        try:
-                            progress(reached[0], final)
-                        except Exception:  # a progress display must not kill the run
-                            logger.debug("progress callback failed", exc_info=True)
+                with lock:
+                    report(reader.feed(line))
 
-    reader = threading.Thread(target=pump, name="febio-stdout", daemon=True)
-    reader.start()
+    pumping = threading.Thread(target=pump, name="febio-stdout", daemon=True)
+    pumping.start()
     timed_out = False
+    deadline = None if timeout is None else time.monotonic() + timeout
     try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        timed_out = True
-        logger.warning("time limit of %g s reached; stopping FEBio (pid %d)", timeout,
-                       proc.pid)
-        _kill_group(proc)
+        while True:
+            wait = TICK_SECONDS if progress is not None else None
+            if deadline is not None:
+                left = deadline - time.monotonic()
+                wait = left if wait is None else min(wait, left)
+            try:
+                proc.wait(timeout=None if wait is None else max(wait, 0.0))
+                break
+            except subprocess.TimeoutExpired:
+                if deadline is not None and time.monotonic() >= deadline:
+                    timed_out = True
+                    logger.warning("time limit of %g s reached; stopping FEBio (pid %d)",
+                                   timeout, proc.pid)
+                    _kill_group(proc)
+                    break
+                with lock:
+                    report(reader.tick())
     except BaseException:
         _kill_group(proc)
         raise
     finally:
-        reader.join(timeout=10)
+        pumping.join(timeout=10)
     elapsed = time.perf_counter() - t0
+    with lock:
+        last = reader.finish()
 
     log_path = _fresh(info.log_file, started)
     plot_path = _fresh(info.plot_file, started)
@@ -592,6 +624,7 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
                            timed_out=timed_out, time_limit=timeout, final_time=final)
     result = RunResult(outcome=outcome, feb=model, workdir=run_dir, command=tuple(cmd),
                        returncode=proc.returncode, elapsed_seconds=elapsed, log_path=log_path,
-                       plot_path=plot_path, stdout_path=stdout_path, febio_version=version)
+                       plot_path=plot_path, stdout_path=stdout_path, febio_version=version,
+                       progress=last)
     (logger.info if outcome.ok else logger.warning)("%s", outcome.message)
     return result

@@ -10,12 +10,12 @@ actually used is written back with :func:`write_scenario` next to the model.
 TOML layout (every table and key optional; unknown keys are an error)::
 
     name = "hip_stance"
-    [materials]   model, bone_E, bone_v, cartilage_E, cartilage_v, density
-    [tied]        type, laugon, penalty, auto_penalty, tolerance, search_tolerance, search_radius,
-                  minaug, maxaug
-    [sliding]     type, laugon, penalty, auto_penalty, tolerance, gaptol, search_tolerance,
-                  search_radius, two_pass, primary, minaug, maxaug
-    [load]        displacement, direction
+    [materials]   model, bones, bone_E, bone_v, cartilage_E, cartilage_v, density
+    [tied]        type, laugon, penalty, auto_penalty, tolerance, augment_from,
+                  search_tolerance, search_radius, minaug, maxaug
+    [sliding]     type, laugon, penalty, auto_penalty, tolerance, augment_from, smooth_aug,
+                  gaptol, search_tolerance, search_radius, two_pass, primary, minaug, maxaug
+    [load]        control, displacement, force, seat, direction
     [control]     time_steps, dtmin, dtmax, max_retries, opt_iter, plot_level
     [solver]      symmetric_stiffness, qn_method, max_ups, max_refs, dtol, etol, rtol, lstol,
                   min_residual, diverge_reform, reform_each_time_step
@@ -64,6 +64,8 @@ TIED_TYPES = ("tied-elastic", "tied-facet-on-facet")
 SLIDING_TYPES = ("sliding-elastic", "sliding-facet-on-facet")
 LAUGON = ("PENALTY", "AUGLAG")
 MATRIX_FORMATS = ("symmetric", "non-symmetric")
+BONE_MODELS = ("deformable", "rigid")
+LOAD_CONTROLS = ("displacement", "force")
 QN_METHODS = ("BFGS", "Broyden", "full Newton")
 PLOT_LEVELS = ("PLOT_MAJOR_ITRS", "PLOT_MINOR_ITRS", "PLOT_MUST_POINTS", "PLOT_FINAL",
                "PLOT_STEP_FINAL", "PLOT_AUGMENTATIONS", "PLOT_NEVER")
@@ -102,7 +104,17 @@ def _check_positive(owner: str, key: str, value: float, allow_zero: bool = False
 @dataclass(frozen=True)
 class _Contact:
     """What the tied and the sliding contact share (augmented Lagrangian, auto penalty
-    scale, search); see :class:`TiedContact` and :class:`SlidingContact`."""
+    scale, search); see :class:`TiedContact` and :class:`SlidingContact`.
+
+    ``augment_from`` (a fraction of the load, 0..1) schedules the augmentations: FEBio's
+    guideline for contact ("use the augmented Lagrangian method only in the final time
+    step") -- the writer gives ``tolerance`` a load curve that is 0 before that point (FEBio
+    then skips the augmentations: a pure penalty contact) and 1 from it on. 1 (default)
+    augments only the step that reaches the full load; 0 augments every step. The answer at
+    the full load is the augmented one either way: on the phantom the contact force differs
+    by 0.7 % and the pressure map not at all, at a third of the solve time (README, "Solver
+    settings").
+    """
 
     OWNER: ClassVar[str] = ""
     TYPES: ClassVar[tuple[str, ...]] = ()
@@ -112,6 +124,7 @@ class _Contact:
     penalty: float = 5.0
     auto_penalty: bool = True
     tolerance: float = 0.1
+    augment_from: float = 1.0
     search_tolerance: float = 0.01
     search_radius: float = 1.0
     minaug: int = 0
@@ -119,6 +132,10 @@ class _Contact:
 
     def __post_init__(self) -> None:
         owner = self.OWNER
+        a = self.augment_from
+        if not (isinstance(a, (int, float)) and 0.0 <= a <= 1.0):
+            raise InputError(f"scenario [{owner}] augment_from = {a!r}: must be a fraction of "
+                             "the load in [0, 1] (0: augment every step, 1: only the last)")
         _check_choice(owner, "type", self.type, self.TYPES)
         _check_choice(owner, "laugon", self.laugon, LAUGON)
         _check_positive(owner, "penalty", self.penalty)
@@ -142,9 +159,17 @@ class Materials:
     near a 0.6 mm push). The compressible ``neo-Hookean`` with the same E and v has the same
     small-strain response (Lamé constants from E, v), stiffens in compression and goes further;
     it is the default. The paper used linear elasticity; both agree at small strain.
+
+    ``bones`` is ``"deformable"`` (default: bone elements of ``model`` with ``bone_E``,
+    ``bone_v``, tied to the cartilage bases) or ``"rigid"``: each bone is an FEBio rigid
+    body (``rigid body`` material; its elements cost no equations), the cartilage bases
+    attached to it as rigid nodes (no tied contact), the femur's body fixed and the pelvis's
+    body driven (``[load]``) with its rotations held. ``bone_E`` and ``bone_v`` then only
+    feed FEBio's auto penalty, which no contact takes from the bones.
     """
 
     model: str = "neo-Hookean"
+    bones: str = "deformable"
     bone_E: float = 17000.0
     bone_v: float = 0.3
     cartilage_E: float = 12.0
@@ -153,6 +178,7 @@ class Materials:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", normalize_material_model(self.model))
+        _check_choice("materials", "bones", self.bones, BONE_MODELS)
         for key in ("bone_E", "cartilage_E", "density"):
             _check_positive("materials", key, getattr(self, key))
         for key in ("bone_v", "cartilage_v"):
@@ -193,27 +219,40 @@ class TiedContact(_Contact):
 
 @dataclass(frozen=True)
 class SlidingContact(_Contact):
-    """Cartilage-cartilage contact: frictionless, augmented Lagrangian.
+    """Cartilage-cartilage contact: frictionless, augmented Lagrangian with smoothed multipliers.
 
     ``penalty`` is the ``auto_penalty`` scale factor. FEBio's auto penalty of a facet is the
-    normal modulus of the element under it over its thickness (M A / V, about 45 MPa / 0.3 mm =
-    150-450 N/mm^3 for hip cartilage meshes); a factor of 5 lets a 5 MPa joint pressure
-    penetrate about 0.002-0.007 mm before augmentation (0.2-0.7 % of the 1 mm cartilage), while
-    keeping the contact stiffness within an order of magnitude of the element stiffness (higher
-    factors slow or break Newton convergence). ``AUGLAG`` with ``tolerance`` 0.2 (relative
-    multiplier change) then tightens it; ``gaptol`` 0 (off) leaves the convergence test to the
-    multipliers. ``search_radius`` 1 mm (absolute, mm): larger than the penetration and the
-    approach per time step (<= 0.05 mm with the default ``dtmax``), smaller than the cartilage
-    thickness so a node never projects onto the far side of the other cartilage.
+    normal stiffness of the element under it, E A / V (the inverse normal compliance, E for
+    isotropic cartilage, over the element's height): 12 MPa / 0.33 mm = 36 N/mm^3 for a layer
+    of a 1 mm three-layer cartilage, 180 N/mm^3 with the factor 5. As a pure penalty that lets
+    a 16 MPa contact penetrate 0.09 mm, which under the 1 mm push costs 40 % of the contact
+    force (the stiffening cartilage is steep there), so the penalty only carries the load
+    steps and augmentations (``AUGLAG``, ``tolerance`` 0.2 on the relative change of the
+    multiplier norm) enforce the contact at the full load (``augment_from``, see
+    :class:`_Contact`). ``gaptol`` 0 (off) leaves the convergence test to the multipliers.
+
+    ``smooth_aug`` (default on) sets each augmented multiplier from the traction of the
+    cartilage's own stress at the face (FEBio's smoothed augmentation) instead of adding the
+    integration point's penalty force to it. Plain augmentation gives every integration point
+    its own multiplier; with three points per primary face against about one secondary node
+    per two faces the constraints outnumber the degrees of freedom, and the multipliers
+    converge to an oscillating field: neighbouring faces alternately high and zero, zero
+    faces inside the loaded zone, a peak and a contact area that depend on where the points
+    fell (on the phantom a median neighbour jump of 51 % of the mean pressure and a 46 MPa
+    peak; smoothed: 10 % and 23 MPa, the contact force 3 % lower, README "Contact pressure").
+
+    ``search_radius`` 1 mm (absolute, mm): larger than the penetration and the approach per
+    time step (<= 0.05 mm with the default ``dtmax``), smaller than the cartilage thickness so
+    a node never projects onto the far side of the other cartilage.
 
     ``primary`` is ``"auto"`` (default), ``"femur_cart"`` or ``"pelvis_cart"``. Auto takes the
     articulating surface with the smaller area, the acetabular (pelvic) one in a hip (about 3100
     against 5900 mm^2): FEBio enforces contact at the primary's integration points and projects
     them onto the secondary, so the primary should be the surface that lies entirely over the
     other; the larger femoral surface, much of it out of contact, is the better secondary.
-    ``two_pass`` (default off) enforces both ways and is the unbiased choice, at twice the cost
-    and with more risk of over-constraint; with one pass only the primary carries contact
-    pressure and area in the logfiles.
+    ``two_pass`` (default off) enforces both ways, at twice the constraints: slower, and on
+    the phantom a rougher map (median jump 39 % against 34 % single pass, both without
+    smoothing); with one pass only the primary carries contact pressure and area.
     """
 
     OWNER: ClassVar[str] = "sliding"
@@ -221,6 +260,7 @@ class SlidingContact(_Contact):
 
     type: str = "sliding-elastic"
     tolerance: float = 0.2
+    smooth_aug: bool = True
     gaptol: float = 0.0
     two_pass: bool = False
     primary: str = "auto"
@@ -233,19 +273,43 @@ class SlidingContact(_Contact):
 
 @dataclass(frozen=True)
 class Load:
-    """The pelvis ``load`` nodes move ``displacement`` mm along ``direction`` (made unit).
+    """How the pelvis is loaded: moved ``displacement`` mm, or pushed with ``force`` N, along
+    ``direction`` (made unit).
 
-    The default, 1 mm along -z, is the paper's pseudo-stance; all three components are
-    prescribed (zero ones too), so the pelvis does not drift sideways, and the distal femur
-    ``fixed`` nodes get a prescribed displacement of 0 on x, y and z so that FEBio reports their
-    reaction forces (it leaves ``Rx;Ry;Rz`` at 0 on ``zero displacement`` nodes).
+    ``control = "displacement"`` (default): the paper's pseudo-stance, 1 mm along -z. With
+    deformable bones the pelvis ``load`` nodes are moved, all three components prescribed
+    (zero ones too, so the pelvis does not drift sideways), and the distal femur ``fixed``
+    nodes get a prescribed displacement of 0 on x, y and z so that FEBio reports their
+    reaction forces (it leaves ``Rx;Ry;Rz`` at 0 on ``zero displacement`` nodes). With rigid
+    bones the pelvis's rigid body is moved instead; then the whole displacement goes into the
+    cartilage (the bones of the deformable model take part of it), so the same millimetre
+    is a much harder load.
+
+    ``control = "force"`` (rigid bones only): the pelvis's rigid body is pushed with
+    ``force`` N along ``direction``, free to translate (its rotations held). A force cannot
+    act on a body that touches nothing (the stiffness would be singular), so the analysis has
+    two steps, FEBio's way into contact: ``seat`` mm of displacement over 0.1 of time, then
+    the force, ramped from the reaction at the end of the seat to ``force`` (``rigid_force``
+    with ``load_type`` TARGET) over the time 0.1 to 1.1. The force that matches a deformable
+    model is its reaction force (README, "Rigid bones").
     """
 
+    control: str = "displacement"
     displacement: float = 1.0
+    force: float = 0.0
+    seat: float = 0.05
     direction: tuple[float, float, float] = (0.0, 0.0, -1.0)
 
+    #: Model time of the seating step of force control.
+    SEAT_TIME: ClassVar[float] = 0.1
+
     def __post_init__(self) -> None:
+        _check_choice("load", "control", self.control, LOAD_CONTROLS)
         _check_positive("load", "displacement", self.displacement, allow_zero=True)
+        _check_positive("load", "force", self.force, allow_zero=True)
+        _check_positive("load", "seat", self.seat)
+        if self.control == "force" and self.force <= 0:
+            raise InputError("scenario [load] control = 'force' needs force > 0 (N)")
         try:
             d = tuple(float(x) for x in self.direction)
         except (TypeError, ValueError):
@@ -267,9 +331,22 @@ class Load:
     @property
     def vector(self) -> tuple[float, float, float]:
         """The prescribed displacement vector in mm (components rounded to 1e-15 of zero)."""
-        x, y, z = (0.0 if abs(c) < 1e-15 else c * self.displacement
-                   for c in self.unit_direction)
+        return self.along(self.displacement)
+
+    @property
+    def force_vector(self) -> tuple[float, float, float]:
+        """The force vector in N (force control)."""
+        return self.along(self.force)
+
+    def along(self, length: float) -> tuple[float, float, float]:
+        """``length`` times the unit direction (components within 1e-15 of zero set to 0)."""
+        x, y, z = (0.0 if abs(c) < 1e-15 else c * length for c in self.unit_direction)
         return (x, y, z)
+
+    @property
+    def start_time(self) -> float:
+        """Model time at which the load step starts (after the seat under force control)."""
+        return self.SEAT_TIME if self.control == "force" else 0.0
 
 
 @dataclass(frozen=True)
@@ -317,24 +394,31 @@ class Solver:
     """FEBio ``solid`` solver settings.
 
     ``symmetric_stiffness`` ``"non-symmetric"`` (default) keeps the full sliding-elastic
-    tangent, so Newton converges quadratically; the contacts' own ``symmetric_stiffness``
-    flag follows this choice. With ``"symmetric"`` the contact tangent is symmetrised and the
-    iterations converge only linearly: on the four-block model (3 mm of cartilage, 1 mm push,
-    neo-Hookean, FEBio 4.11 with Pardiso) the symmetric run stalled at 98 % of the load after
-    4 minutes of retries, the non-symmetric one finished in 20 steps and 2 s. Non-symmetric
-    needs a linear solver that factors non-symmetric matrices: Pardiso, which FEBio's release
-    builds use; a FEBio built without MKL only has the skyline solver, which cannot, so set
-    ``"symmetric"`` there. ``qn_method`` BFGS with ``max_ups`` 0 is a full Newton method (a
-    fresh stiffness every iteration), the robust choice with contact; ``max_refs`` 25 allows
-    that many reformations per step; ``diverge_reform`` and ``reform_each_time_step`` on;
-    ``lstol`` 0.9 line search; convergence on displacement (``dtol`` 1e-3) and energy
-    (``etol`` 1e-2), residual test off (``rtol`` 0) because the contact penalty forces make
-    it noisy.
+    tangent; the contacts' own ``symmetric_stiffness`` flag follows this choice. With
+    ``"symmetric"`` the contact tangent is symmetrised and the iterations converge only
+    linearly: on the four-block model (3 mm of cartilage, 1 mm push, neo-Hookean, FEBio 4.11
+    with Pardiso) the symmetric run stalled at 98 % of the load after 4 minutes of retries,
+    the non-symmetric one finished in 20 steps and 2 s; on the rigid phantom it failed to
+    converge at 97 % of the load. Non-symmetric needs a linear solver that factors
+    non-symmetric matrices: Pardiso, which FEBio's release builds use; a FEBio built without
+    MKL only has the skyline solver, which cannot, so set ``"symmetric"`` there.
+
+    ``qn_method`` ``"Broyden"`` with ``max_ups`` 10 (default) is a quasi-Newton method for
+    non-symmetric systems: the stiffness is factored once and updated by rank-one
+    corrections for up to 10 iterations before it is formed again, so an iteration costs a
+    back-substitution instead of a factorisation. On the rigid phantom (15,726 equations) it
+    took 235 iterations but 32 reformations against 177 of each for the full Newton method
+    (``max_ups`` 0), a quarter of the time with the same answer (contact force within 1.6 %).
+    ``"BFGS"`` is the symmetric counterpart (about as fast here), ``"full Newton"`` FEBio's
+    own. ``max_refs`` 25 allows that many reformations per step; ``diverge_reform`` and
+    ``reform_each_time_step`` on; ``lstol`` 0.9 line search; convergence on displacement
+    (``dtol`` 1e-3) and energy (``etol`` 1e-2), residual test off (``rtol`` 0) because the
+    contact penalty forces make it noisy.
     """
 
     symmetric_stiffness: str = "non-symmetric"
-    qn_method: str = "BFGS"
-    max_ups: int = 0
+    qn_method: str = "Broyden"
+    max_ups: int = 10
     max_refs: int = 25
     dtol: float = 0.001
     etol: float = 0.01
@@ -403,6 +487,10 @@ class Scenario:
         for key, cls in _SECTIONS.items():
             if not isinstance(getattr(self, key), cls):
                 raise InputError(f"scenario {key} must be a {cls.__name__}")
+        if self.load.control == "force" and self.materials.bones != "rigid":
+            raise InputError("scenario [load] control = 'force' needs materials.bones = "
+                             "'rigid' (--bones rigid): deformable bones are driven by "
+                             "displacement")
 
 
 # ---------------------------------------------------------------------------- loading

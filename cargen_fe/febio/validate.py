@@ -25,6 +25,10 @@ surface-pair        primary and secondary name surfaces defined before
 domain              every element block has one domain; the domain names a block
 mat-name            ``SolidDomain mat=`` names a material *name* (not an id)
 reference           bc node sets, contact surface pairs, logfile sets defined before use
+rigid               ``rb`` names a ``rigid body`` material (rigid node sets, ``Rigid``
+                    constraints and loads, ``rigid_body_data``); rigid dofs and load types
+step                ``Step`` holds ``step`` elements with ids 1, 2, ..., each with
+                    sections FEBio reads in a step, checked like the top-level ones
 load-controller     load controller ids run 1, 2, ...; every ``lc=`` names one
 ids-consecutive     node and element ids run 1, 2, ... without gaps (warning)
 output              logfile names unique; contact data only on contact surfaces (warnings)
@@ -57,7 +61,9 @@ SECTION_ORDER = ("Module", "Control", "Globals", "Material", "Mesh", "MeshDomain
 
 # Parameter names FEBio 4.11 accepts, from its parameter lists (BEGIN_FECORE_CLASS blocks).
 _ELASTIC = frozenset({"density", "E", "v"})
-MATERIAL_PARAMETERS = {"neo-Hookean": _ELASTIC, "isotropic elastic": _ELASTIC}
+MATERIAL_PARAMETERS = {"neo-Hookean": _ELASTIC, "isotropic elastic": _ELASTIC,
+                       "rigid body": _ELASTIC | {"override_com", "center_of_mass"}}
+RIGID_MATERIAL = "rigid body"
 
 _TIED_ELASTIC = frozenset({
     "laugon", "tolerance", "gaptol", "penalty", "auto_penalty", "update_penalty", "two_pass",
@@ -79,7 +85,29 @@ CONTACT_PARAMETERS = {
 BC_PARAMETERS = {
     "zero displacement": frozenset({"x_dof", "y_dof", "z_dof"}),
     "prescribed displacement": frozenset({"dof", "value", "relative", "scale"}),
+    "rigid": frozenset({"rb", "clamp_shells"}),
 }
+_RIGID_DOFS = tuple(f"{d}_dof" for d in ("Rx", "Ry", "Rz", "Ru", "Rv", "Rw"))
+#: ``Rigid`` section entries: tag -> type -> (parameters, allowed ``dof`` values).
+RIGID_PARAMETERS: dict[str, dict[str, tuple[frozenset[str], tuple[str, ...]]]] = {
+    "rigid_bc": {
+        "rigid_fixed": (frozenset({"rb", *_RIGID_DOFS}), ()),
+        "rigid_displacement": (frozenset({"rb", "dof", "value", "relative"}), ("x", "y", "z")),
+        "rigid_rotation": (frozenset({"rb", "dof", "value", "relative"}), ("Ru", "Rv", "Rw")),
+    },
+    "rigid_load": {
+        "rigid_force": (frozenset({"rb", "dof", "value", "load_type", "relative"}),
+                        ("Rx", "Ry", "Rz")),
+        "rigid_moment": (frozenset({"rb", "dof", "value", "load_type", "relative"}),
+                         ("Ru", "Rv", "Rw")),
+    },
+    "rigid_ic": {},
+    "rigid_connector": {},
+}
+RIGID_LOAD_TYPES = ("LOAD", "FOLLOW", "TARGET")
+#: Sections FEBio reads inside a ``<Step><step>``.
+STEP_SECTIONS = ("Control", "Initial", "Boundary", "Loads", "Constraints", "Contact", "Rigid",
+                 "MeshAdaptor")
 CONTROL_PARAMETERS = frozenset({
     "analysis", "time_steps", "step_size", "final_time", "plot_zero_state", "plot_range",
     "plot_level", "output_level", "plot_stride", "output_stride", "adaptor_re_solve",
@@ -207,6 +235,7 @@ class _Checker:
     def __init__(self) -> None:
         self.problems: list[Problem] = []
         self.materials: list[str] = []
+        self.material_types: list[str] = []
         self.node_ids: list[np.ndarray] = []
         self.max_node_id = 0
         self.all_nodes: np.ndarray | None = None
@@ -314,7 +343,7 @@ def validate_tree(tree) -> list[Problem]:
     _check_order(c, root, sections)
     handlers = {"Control": _control, "Material": _material, "Mesh": _mesh,
                 "MeshDomains": _domains, "Boundary": _boundary, "Contact": _contact,
-                "LoadData": _load_data, "Output": _output}
+                "Rigid": _rigid, "Step": _step, "LoadData": _load_data, "Output": _output}
     for s in sections:
         h = handlers.get(s.tag)
         if h is not None:
@@ -415,6 +444,7 @@ def _material(c: _Checker, sec) -> None:
         elif name in c.materials:
             c.add(f"material name {name!r} used twice", m, "material-name")
         c.materials.append(name)
+        c.material_types.append(mtype or "")
         allowed = MATERIAL_PARAMETERS.get(mtype or "")
         if allowed is not None:
             c.check_params(m, allowed, f"material {name} ({mtype})")
@@ -663,6 +693,99 @@ def _boundary(c: _Checker, sec) -> None:
             dof = bc.find("dof")
             if dof is None or (dof.text or "").strip() not in ("x", "y", "z"):
                 c.add(f"{what}: prescribed displacement needs <dof> x, y or z", bc, "parameter")
+        if btype == "rigid":
+            _check_rb(c, bc, what)
+
+
+def _rigid_body(c: _Checker, ref: str) -> int | None:
+    """The 1-based id of the rigid-body material ``ref`` (a name or an id), else None."""
+    ref = ref.strip()
+    if ref.isdigit():
+        k = int(ref)
+        ok = 0 < k <= len(c.materials) and c.material_types[k - 1] == RIGID_MATERIAL
+        return k if ok else None
+    if ref in c.materials:
+        k = c.materials.index(ref) + 1
+        return k if c.material_types[k - 1] == RIGID_MATERIAL else None
+    return None
+
+
+def _check_rb(c: _Checker, el, what: str) -> None:
+    """``<rb>`` present and naming a rigid-body material defined before."""
+    rb = el.find("rb")
+    if rb is None or not (rb.text or "").strip():
+        c.add(f"{what}: needs <rb>, the rigid body's material", el, "rigid")
+        return
+    if _rigid_body(c, rb.text or "") is None:
+        rigid = [n for n, t in zip(c.materials, c.material_types, strict=True)
+                 if t == RIGID_MATERIAL]
+        c.add(f"{what}: <rb>{(rb.text or '').strip()}</rb> names no '{RIGID_MATERIAL}' "
+              f"material (rigid bodies: {', '.join(rigid) or 'none'})", rb, "rigid")
+
+
+def _rigid(c: _Checker, sec) -> None:
+    """The ``Rigid`` section: constraints, initial conditions, loads and connectors of rigid
+    bodies."""
+    for el in sec:
+        if not isinstance(el.tag, str):
+            continue
+        kinds = RIGID_PARAMETERS.get(el.tag)
+        rtype = el.get("type", "")
+        what = f"{el.tag} {el.get('name') or rtype!r}"
+        if kinds is None:
+            c.add(f"Rigid: unrecognized tag <{el.tag}> (FEBio reads rigid_bc, rigid_ic, "
+                  f"rigid_load, rigid_connector)", el, "rigid")
+            continue
+        spec = kinds.get(rtype)
+        if spec is None:
+            c.collect_lc(el)
+            if kinds:
+                c.add(f"{what}: type {rtype!r} is not checked (known: {', '.join(kinds)})", el,
+                      "rigid", severity="warning")
+            continue
+        allowed, dofs = spec
+        c.check_params(el, allowed, what)
+        _check_rb(c, el, what)
+        if dofs:
+            dof = (el.findtext("dof") or "").strip()
+            if dof not in dofs:
+                c.add(f"{what}: <dof> {dof!r} must be one of {', '.join(dofs)}", el, "rigid")
+        lt = el.find("load_type")
+        if lt is not None and (lt.text or "").strip() not in RIGID_LOAD_TYPES:
+            c.add(f"{what}: <load_type> {(lt.text or '').strip()!r} must be one of "
+                  f"{', '.join(RIGID_LOAD_TYPES)}", lt, "rigid")
+
+
+def _step(c: _Checker, sec) -> None:
+    """``<Step>``: steps with ids 1, 2, ..., their sections checked like top-level ones."""
+    handlers = {"Control": _control, "Boundary": _boundary, "Contact": _contact,
+                "Rigid": _rigid}
+    n = 0
+    for st in sec:
+        if not isinstance(st.tag, str):
+            continue
+        if st.tag != "step":
+            c.add(f"Step: unrecognized tag <{st.tag}> (FEBio expects <step>)", st, "step")
+            continue
+        n += 1
+        sid = st.get("id")
+        if sid is None or not sid.strip().isdigit() or int(sid) != n:
+            c.add(f"step id={sid!r}: step ids must run 1, 2, ... in order; expected {n}", st,
+                  "step")
+        for part in st:
+            if not isinstance(part.tag, str):
+                continue
+            if part.tag not in STEP_SECTIONS:
+                c.add(f"step {sid}: unrecognized section <{part.tag}> (a step holds "
+                      f"{', '.join(STEP_SECTIONS)})", part, "step")
+                continue
+            h = handlers.get(part.tag)
+            if h is not None:
+                h(c, part)
+            else:
+                c.collect_lc(part)
+    if not n:
+        c.add("Step section without a <step>", sec, "step")
 
 
 def _contact(c: _Checker, sec) -> None:
@@ -718,6 +841,17 @@ def _output(c: _Checker, sec) -> None:
                     c.add(f"{what}: file {f!r} also written by the record on line {files[f]}",
                           rec, "output", severity="warning")
                 files.setdefault(f, rec.sourceline)
+            if rec.tag == "rigid_body_data":
+                try:
+                    ids = _text_ints(rec.text)
+                except ValueError:
+                    ids = None
+                bad = [] if ids is None else [int(i) for i in ids if _rigid_body(
+                    c, str(int(i))) is None]
+                if ids is None or bad:
+                    c.add(f"{what}: the item list must be ids of '{RIGID_MATERIAL}' materials"
+                          + (f" ({', '.join(map(str, bad))} are not)" if bad else ""), rec,
+                          "rigid")
             if rec.tag == "node_data":
                 ref = rec.get("node_set")
                 if ref is not None and ref not in c.node_sets:

@@ -9,7 +9,16 @@ node sets) are formatted in bulk from numpy, one ``%``-format call per block, fl
 Names in the file: each part is a ``Nodes`` block and an ``Elements`` block (a domain) named
 after the part; surfaces are ``<part>_<surface>`` (``femur_cart_top``), node sets
 ``<part>_<set>`` (``femur_bone_fixed``); materials ``bone`` and ``cartilage`` (the roles);
-surface pairs and contacts ``femur_tie``, ``pelvis_tie`` and ``joint``.
+surface pairs and contacts ``femur_tie``, ``pelvis_tie`` and ``joint``; load controllers
+``ramp`` (the load), ``augment`` (the augmentation schedule, when the scenario has one) and
+``seat`` (force control).
+
+With ``materials.bones = "rigid"`` each bone is a rigid body whose material is named after
+its part (``femur_bone``, ``pelvis_bone``): the cartilage bases are its rigid nodes (``bc``
+type ``rigid``, no tied contacts), the ``Rigid`` section fixes the femur's body and drives the
+pelvis's (rotations held; ``rigid_displacement`` on a ramp, or under force control a ``Step``
+section: the seat by displacement, then ``rigid_force`` TARGET), and a ``rigid_body_data``
+logfile records both bodies' reaction forces and positions.
 
 The file is written to a temporary file beside the target, validated (schema + semantic rules,
 :func:`cargen_fe.febio.validate.validate_feb`) and only then renamed into place.
@@ -232,15 +241,19 @@ def sliding_pair(parts: dict[str, Part], scenario: Scenario) -> tuple[str, str]:
     return choice, other
 
 
-def logfile_names(model: str) -> dict[str, str]:
-    """Logfile names FEBio writes for a model named ``model`` (keys describe the content)."""
+def logfile_names(model: str, rigid: bool = False) -> dict[str, str]:
+    """Logfile names FEBio writes for a model named ``model`` (keys describe the content);
+    ``rigid``: the model with rigid bones (``rigid bodies`` instead of the node reaction)."""
     out = {}
     for dom in (FEMUR_CART, PELVIS_CART):
         out[f"stress {dom}"] = f"{model}_stress_{dom}.txt"
     for dom in (FEMUR_CART, PELVIS_CART):
         out[f"contact pressure {dom}_top"] = f"{model}_cpress_{dom}_top.txt"
         out[f"contact area {dom}_top"] = f"{model}_carea_{dom}_top.txt"
-    out[f"reaction {FEMUR_BONE}_fixed"] = f"{model}_reaction.txt"
+    if rigid:
+        out["rigid bodies"] = f"{model}_rigid_bodies.txt"
+    else:
+        out[f"reaction {FEMUR_BONE}_fixed"] = f"{model}_reaction.txt"
     return out
 
 
@@ -305,32 +318,101 @@ def _mesh_chunks(parts: dict[str, Part], pairs: list[tuple[str, str, str]]):
 
 
 # ---------------------------------------------------------------------------- sections
-def _control(s: Scenario) -> str:
+def _control(s: Scenario, *, time_steps: int | None = None, step_size: float | None = None,
+             dtmax: float | None = None) -> str:
+    """The ``Control`` section (or a step's: other ``time_steps``, ``step_size``, ``dtmax``)."""
     sv = s.solver
     if sv.qn_method == "full Newton":
         qn = '\t\t\t<qn_method type="full Newton"/>'
     else:
         qn = render_template("qn_method.xml", qn_method=sv.qn_method,
                              max_ups=sv.max_ups).rstrip("\n")
+    dtmax = s.control.dtmax if dtmax is None else dtmax
     return render_template(
-        "control.xml", time_steps=s.control.time_steps, step_size=s.control.step_size,
+        "control.xml", time_steps=s.control.time_steps if time_steps is None else time_steps,
+        step_size=s.control.step_size if step_size is None else step_size,
         plot_level=s.control.plot_level, max_retries=s.control.max_retries,
-        opt_iter=s.control.opt_iter, dtmin=s.control.dtmin, dtmax=s.control.dtmax,
+        opt_iter=s.control.opt_iter, dtmin=min(s.control.dtmin, dtmax), dtmax=dtmax,
         symmetric_stiffness=sv.symmetric_stiffness, max_refs=sv.max_refs,
         diverge_reform=sv.diverge_reform, reform_each_time_step=sv.reform_each_time_step,
         dtol=sv.dtol, etol=sv.etol, rtol=sv.rtol, lstol=sv.lstol, min_residual=sv.min_residual,
         qn_method=qn).rstrip("\n")
 
 
-def _materials(s: Scenario) -> tuple[str, dict[str, str]]:
+def _materials(s: Scenario, parts: dict[str, Part] | None = None) -> tuple[str, dict[str, str]]:
+    """The ``Material`` section and the material of each part.
+
+    Deformable bones: materials ``bone`` and ``cartilage`` (the roles). Rigid bones
+    (``materials.bones = "rigid"``): a ``rigid body`` material per bone part, named after it,
+    in part order, with ``cartilage`` where the first cartilage comes.
+    """
     m = s.materials
-    out, names = [], {}
-    for i, (role, E, v) in enumerate((("bone", m.bone_E, m.bone_v),
-                                      ("cartilage", m.cartilage_E, m.cartilage_v)), start=1):
-        out.append(render_template("material.xml", id=i, name=role, type=m.model,
-                                   density=m.density, E=float(E), v=float(v)))
-        names[role] = role
-    return "".join(out).rstrip("\n"), names
+    parts = parts or {}
+    if m.bones != "rigid" or not parts:
+        out = [render_template("material.xml", id=i, name=role, type=m.model,
+                               density=m.density, E=float(E), v=float(v))
+               for i, (role, E, v) in enumerate((("bone", m.bone_E, m.bone_v),
+                                                 ("cartilage", m.cartilage_E, m.cartilage_v)),
+                                                start=1)]
+        return "".join(out).rstrip("\n"), {n: p.role for n, p in parts.items()}
+    out, of = [], {}
+    for name, p in parts.items():
+        if p.role == "bone":
+            of[name] = name
+            out.append(render_template("material_rigid.xml", id=len(out) + 1, name=name,
+                                       density=m.density, E=float(m.bone_E),
+                                       v=float(m.bone_v)))
+        else:
+            if "cartilage" not in of.values():
+                out.append(render_template("material.xml", id=len(out) + 1, name="cartilage",
+                                           type=m.model, density=m.density,
+                                           E=float(m.cartilage_E), v=float(m.cartilage_v)))
+            of[name] = "cartilage"
+    return "".join(out).rstrip("\n"), of
+
+
+def _curves(s: Scenario, rigid: bool) -> dict[str, list[tuple[float, float]]]:
+    """The load curves the model uses, ``{name: points}`` in id order: ``ramp`` (the
+    displacement), the augmentation schedules (``augment``: from the full load on), ``seat``
+    (force control)."""
+    t0 = s.load.start_time
+    out: dict[str, list[tuple[float, float]]] = {}
+    if s.load.control == "displacement":
+        out["ramp"] = [(0.0, 0.0), (1.0, 1.0)]
+    contacts = [s.sliding] if rigid else [s.sliding, s.tied]
+    for c in contacts:
+        name = _augment_curve(c)
+        if name and name not in out:
+            ta = t0 + c.augment_from
+            out[name] = [(0.0, 0.0), (round(max(ta - 1e-6, 0.0), 9), 0.0), (ta, 1.0)]
+    if s.load.control == "force":
+        out["seat"] = [(0.0, 0.0), (s.load.SEAT_TIME, 1.0)]
+    return out
+
+
+def _load_data(curves: dict[str, list[tuple[float, float]]]) -> str:
+    return "".join(
+        render_template("load_data.xml", id=i, name=name,
+                        points="\n".join(f"\t\t\t\t<pt>{_fmt(float(t))},{_fmt(float(v))}</pt>"
+                                         for t, v in pts))
+        for i, (name, pts) in enumerate(curves.items(), start=1)).rstrip("\n")
+
+
+def _lc(curves: dict[str, list[tuple[float, float]]], name: str) -> int:
+    return list(curves).index(name) + 1
+
+
+def _augment_curve(c) -> str | None:
+    """The name of the load curve of a contact's augmentation schedule (None: every step)."""
+    if c.laugon != "AUGLAG" or c.augment_from <= 0:
+        return None
+    return "augment" if c.augment_from == 1.0 else f"augment_from_{c.augment_from:g}"
+
+
+def _tolerance_lc(c, curves: dict[str, list[tuple[float, float]]]) -> str:
+    """`` lc="k"`` on a contact's tolerance when it follows an augmentation schedule."""
+    name = _augment_curve(c)
+    return f' lc="{_lc(curves, name)}"' if name and name in curves else ""
 
 
 def _tied_penalty(part: Part, scenario: Scenario, surface: str = "base") -> float:
@@ -346,41 +428,95 @@ def _tied_penalty(part: Part, scenario: Scenario, surface: str = "base") -> floa
     return float(scenario.tied.penalty * np.median(eps))
 
 
-def tie_contact(pair: str, cart: Part, surface: str, s: Scenario) -> str:
+def tie_contact(pair: str, cart: Part, surface: str, s: Scenario,
+                tolerance_lc: str = "") -> str:
     """One tied contact ``pair`` (its surface pair has the same name) of the scenario's tied
-    type; ``cart``'s ``surface`` gives the facet-on-facet penalty."""
+    type; ``cart``'s ``surface`` gives the facet-on-facet penalty; ``tolerance_lc`` is the
+    load-controller attribute of its ``tolerance`` (the augmentation schedule), if any."""
     t = s.tied
     if t.type == "tied-elastic":
         return render_template(
             "contact_tied_elastic.xml", name=pair, surface_pair=pair, laugon=t.laugon,
-            tolerance=t.tolerance, penalty=t.penalty, auto_penalty=t.auto_penalty,
+            tolerance=t.tolerance, tolerance_lc=tolerance_lc, penalty=t.penalty,
+            auto_penalty=t.auto_penalty,
             search_tolerance=t.search_tolerance,
             contact_symmetric=s.solver.symmetric_stiffness == "symmetric",
             search_radius=t.search_radius, minaug=t.minaug, maxaug=t.maxaug)
     pen = _tied_penalty(cart, s, surface) if t.auto_penalty else float(t.penalty)
     return render_template(
         "contact_tied_facet_on_facet.xml", name=pair, surface_pair=pair, laugon=t.laugon,
-        tolerance=t.tolerance, penalty=float(f"{pen:.6g}"), minaug=t.minaug, maxaug=t.maxaug,
-        search_tolerance=t.search_tolerance)
+        tolerance=t.tolerance, tolerance_lc=tolerance_lc, penalty=float(f"{pen:.6g}"),
+        minaug=t.minaug, maxaug=t.maxaug, search_tolerance=t.search_tolerance)
 
 
-def _contacts(parts: dict[str, Part], s: Scenario) -> str:
+def _contacts(parts: dict[str, Part], s: Scenario,
+              curves: dict[str, list[tuple[float, float]]], rigid: bool = False) -> str:
+    """The ties (none with rigid bones: the bases are rigid nodes) and the joint."""
     sl = s.sliding
     contact_symmetric = s.solver.symmetric_stiffness == "symmetric"
     out: list[str] = []
-    ties = [("femur_tie", parts[FEMUR_CART], "base"), ("pelvis_tie", parts[PELVIS_CART], "base")]
-    if SI_CART in parts:
-        ties += [(pair, parts[SI_CART], surf) for pair, surf in SI_TIES]
-    out += [tie_contact(pair, cart, base, s) for pair, cart, base in ties]
+    if not rigid:
+        ties = [("femur_tie", parts[FEMUR_CART], "base"),
+                ("pelvis_tie", parts[PELVIS_CART], "base")]
+        if SI_CART in parts:
+            ties += [(pair, parts[SI_CART], surf) for pair, surf in SI_TIES]
+        lc = _tolerance_lc(s.tied, curves)
+        out += [tie_contact(pair, cart, base, s, lc) for pair, cart, base in ties]
     tmpl = ("contact_sliding_elastic.xml" if sl.type == "sliding-elastic"
             else "contact_sliding_facet_on_facet.xml")
     out.append(render_template(
         tmpl, name="joint", surface_pair="joint", laugon=sl.laugon, tolerance=sl.tolerance,
+        tolerance_lc=_tolerance_lc(sl, curves), smooth_aug=sl.smooth_aug,
         gaptol=sl.gaptol, penalty=sl.penalty, auto_penalty=sl.auto_penalty,
         two_pass=sl.two_pass, search_tolerance=sl.search_tolerance,
         contact_symmetric=contact_symmetric, search_radius=sl.search_radius,
         minaug=sl.minaug, maxaug=sl.maxaug))
     return "".join(out).rstrip("\n")
+
+
+def _rigid_bases() -> str:
+    """Each cartilage base made rigid nodes of its bone's rigid body."""
+    return "".join(render_template("bc_rigid.xml", name=f"{cart}_on_{bone}",
+                                   node_set=f"@surface:{cart}_base", rb=bone)
+                   for cart, bone in ((FEMUR_CART, FEMUR_BONE), (PELVIS_CART, PELVIS_BONE))
+                   ).rstrip("\n")
+
+
+def _indent(text: str, tabs: int) -> str:
+    return "\n".join("\t" * tabs + ln if ln else ln for ln in text.split("\n"))
+
+
+def _rigid(s: Scenario, curves: dict[str, list[tuple[float, float]]]) -> tuple[str, str]:
+    """The ``Rigid`` section and (force control) the ``Step`` section of rigid bones."""
+    fixed = render_template("rigid_fixed.xml", name="femur_fixed", rb=FEMUR_BONE, Rx=1, Ry=1,
+                            Rz=1, Ru=1, Rv=1, Rw=1)
+    turn = render_template("rigid_fixed.xml", name="pelvis_no_rotation", rb=PELVIS_BONE, Rx=0,
+                           Ry=0, Rz=0, Ru=1, Rv=1, Rw=1)
+    ld = s.load
+
+    def moves(vector, lc: int, prefix: str) -> str:
+        return "".join(render_template("rigid_displacement.xml", name=f"{prefix}_{d}",
+                                       rb=PELVIS_BONE, dof=d, lc=lc, value=float(u))
+                       for d, u in zip("xyz", vector, strict=True))
+
+    if ld.control == "displacement":
+        body = fixed + turn + moves(ld.vector, _lc(curves, "ramp"), "pelvis_load")
+        return f"\t<Rigid>\n{body}\t</Rigid>\n", ""
+    seat_steps = 2
+    seat = _indent(_control(s, time_steps=seat_steps, step_size=ld.SEAT_TIME / seat_steps,
+                            dtmax=ld.SEAT_TIME / seat_steps), 2)
+    load = _indent(_control(s), 2)
+    seat_rigid = "\t<Rigid>\n" + moves(ld.along(ld.seat), _lc(curves, "seat"),
+                                        "pelvis_seat") + "\t</Rigid>"
+    push = "".join(render_template("rigid_force.xml", name=f"pelvis_force_{d}", rb=PELVIS_BONE,
+                                   dof=f"R{d}", value=float(f))
+                   for d, f in zip("xyz", ld.force_vector, strict=True))
+    load_rigid = "\t<Rigid>\n" + push + "\t</Rigid>"
+    steps = (render_template("step.xml", id=1, name="seat", control=seat,
+                             sections=_indent(seat_rigid, 2))
+             + render_template("step.xml", id=2, name="load", control=load,
+                               sections=_indent(load_rigid, 2)))
+    return f"\t<Rigid>\n{fixed}{turn}\t</Rigid>\n", f"\t<Step>\n{steps}\t</Step>\n"
 
 
 def _boundary(s: Scenario, driven: str = PELVIS_BONE) -> str:
@@ -397,9 +533,11 @@ def _boundary(s: Scenario, driven: str = PELVIS_BONE) -> str:
     return "".join(out).rstrip("\n")
 
 
-def _output(model: str, s: Scenario) -> str:
+def _output(model: str, s: Scenario, rigid_ids: Sequence[int] = ()) -> str:
+    """Plot file and logfiles; ``rigid_ids``: the material ids of rigid bodies (their
+    reactions replace the femur's node reactions)."""
     logs = []
-    names = logfile_names(model)
+    names = logfile_names(model, rigid=bool(rigid_ids))
     for dom in (FEMUR_CART, PELVIS_CART):
         logs.append(render_template("log_element.xml", file=names[f"stress {dom}"],
                                     elem_set=dom))
@@ -409,8 +547,13 @@ def _output(model: str, s: Scenario) -> str:
                                     surface=surf))
         logs.append(render_template("log_surface.xml", file=names[f"contact area {surf}"],
                                     surface=surf))
-    logs.append(render_template("log_node.xml", file=names[f"reaction {FEMUR_BONE}_fixed"],
-                                node_set=f"{FEMUR_BONE}_fixed"))
+    if rigid_ids:
+        logs.append(render_template("log_rigid.xml", file=names["rigid bodies"],
+                                    ids=",".join(str(i) for i in rigid_ids)))
+    else:
+        logs.append(render_template("log_node.xml",
+                                    file=names[f"reaction {FEMUR_BONE}_fixed"],
+                                    node_set=f"{FEMUR_BONE}_fixed"))
     return render_template("output.xml", compression=s.output.plot_compression,
                            logfiles="".join(logs).rstrip("\n")).rstrip("\n")
 
@@ -471,53 +614,73 @@ def write_feb(parts: Sequence[Part], scenario: Scenario | None,
     path = Path(path)
     model = _model_name(path)
     hip = check_hip_parts(parts)
+    rigid = scenario.materials.bones == "rigid"
+    if rigid and SI_CART in hip:
+        raise InputError("rigid bones (materials.bones = 'rigid') are written for the "
+                         "four-part hip only, not with the sacrum; use deformable bones there")
     primary, secondary = sliding_pair(hip, scenario)
-    pairs = [("femur_tie", f"{FEMUR_CART}_base", f"{FEMUR_BONE}_footprint"),
-             ("pelvis_tie", f"{PELVIS_CART}_base", f"{PELVIS_BONE}_footprint"),
-             ("joint", f"{primary}_top", f"{secondary}_top")]
+    pairs = [] if rigid else [("femur_tie", f"{FEMUR_CART}_base", f"{FEMUR_BONE}_footprint"),
+                              ("pelvis_tie", f"{PELVIS_CART}_base", f"{PELVIS_BONE}_footprint")]
+    pairs.append(("joint", f"{primary}_top", f"{secondary}_top"))
     driven = PELVIS_BONE
     if SI_CART in hip:
         pairs += [("si_pelvis_tie", f"{SI_CART}_bottom", f"{PELVIS_BONE}_si_footprint"),
                   ("si_sacrum_tie", f"{SI_CART}_top", f"{SACRUM_BONE}_footprint")]
         driven = SACRUM_BONE
     comment = (f"written by cargen-fe {__version__}; scenario {scenario.name}; units mm, N, "
-               f"MPa; sliding primary {primary}_top")
+               f"MPa; sliding primary {primary}_top"
+               + ("; rigid bones" if rigid else ""))
+    curves = _curves(scenario, rigid)
+    materials = _materials(scenario, hip)
+    if rigid:
+        order = list(dict.fromkeys(materials[1].values()))  # material names in id order
+        ids = [order.index(n) + 1 for n, p in hip.items() if p.role == "bone"]
+        rigid_sec, steps = _rigid(scenario, curves)
+        extra = {"boundary": _rigid_bases(), "rigid": rigid_sec, "steps": steps,
+                 "output": _output(model, scenario, ids)}
+    else:
+        extra = {"boundary": _boundary(scenario, driven), "output": _output(model, scenario)}
     warnings = write_model(path, hip, pairs, scenario, comment=comment,
-                           boundary=_boundary(scenario, driven),
-                           contacts=_contacts(hip, scenario), output=_output(model, scenario),
-                           validate=validate)
+                           contacts=_contacts(hip, scenario, curves, rigid),
+                           validate=validate, curves=curves, materials=materials, **extra)
     n_nodes = sum(p.n_points for p in hip.values())
     n_elem = sum(p.n_cells for p in hip.values())
     dt = time.perf_counter() - t0
     log.debug("wrote %s: %d nodes, %d elements in %.2f s", path, n_nodes, n_elem, dt)
-    return FebWriteResult(path=path, model=model, logfiles=logfile_names(model),
+    return FebWriteResult(path=path, model=model, logfiles=logfile_names(model, rigid),
                           n_nodes=n_nodes, n_elements=n_elem, sliding_primary=f"{primary}_top",
                           sliding_secondary=f"{secondary}_top", warnings=warnings, seconds=dt)
 
 
 def write_model(path: Path, parts: dict[str, Part], pairs: list[tuple[str, str, str]],
                 scenario: Scenario, *, comment: str, boundary: str, contacts: str, output: str,
-                validate: bool = True) -> list[Problem]:
+                validate: bool = True, rigid: str = "", steps: str = "",
+                curves: dict[str, list[tuple[float, float]]] | None = None,
+                materials: tuple[str, dict[str, str]] | None = None) -> list[Problem]:
     """Write and validate a model from its parts and rendered sections, atomically.
 
     The Control, Material, MeshDomains and LoadData sections come from ``scenario``; the
     Mesh section is written in bulk from ``parts`` (in their order) with the surface
     ``pairs`` (name, primary, secondary); ``boundary``, ``contacts`` and ``output`` are the
-    rendered sections. Returns the validator's warnings.
+    rendered sections, ``rigid`` and ``steps`` the ``Rigid`` and ``Step`` sections when
+    there are any (with steps, each step has its own ``Control``). ``curves`` are the load
+    controllers (default: the ``ramp`` alone), ``materials`` the Material section and each
+    part's material (default: by role). Returns the validator's warnings.
 
     Raises
     ------
     ValidationError
         The written file breaks a schema or semantic rule (then no file is left at ``path``).
     """
-    materials, _ = _materials(scenario)
-    domains = "".join(render_template("domain.xml", domain=n, material=p.role)
-                      for n, p in parts.items()).rstrip("\n")
+    mats, material_of = materials or _materials(scenario, parts)
+    domains = "".join(render_template("domain.xml", domain=n, material=material_of[n])
+                      for n in parts).rstrip("\n")
     mark = "\x00MESH\x00"
     skeleton = render_template(
-        "model.xml", comment=comment.replace("--", "- -"), control=_control(scenario),
-        materials=materials, mesh=mark, domains=domains, boundary=boundary, contacts=contacts,
-        load_data=render_template("load_data.xml", name="ramp").rstrip("\n"), output=output)
+        "model.xml", comment=comment.replace("--", "- -"),
+        control="" if steps else _control(scenario) + "\n", materials=mats, mesh=mark,
+        domains=domains, boundary=boundary, rigid=rigid, contacts=contacts, steps=steps,
+        load_data=_load_data(curves or {"ramp": [(0.0, 0.0), (1.0, 1.0)]}), output=output)
     head, tail = skeleton.split(mark + "\n")
     warnings: list[Problem] = []
     with atomic_path(path) as tmp:

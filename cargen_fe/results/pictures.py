@@ -21,7 +21,9 @@ from .._atomic import atomic_path
 from ..errors import ResultsError
 from ..febio.xplt import PlotFile, PlotSurface
 from ..render import prepare_vtk_env, render_backend
+from ..surface import Surface
 from ..topology import boundary_faces
+from .contact import nodal_pressure
 from .summary import is_cartilage, von_mises
 
 __all__ = ["picture_von_mises", "picture_contact_pressure", "picture_histogram",
@@ -54,6 +56,15 @@ def _surface_pressure(plot: PlotFile, surface: PlotSurface, state: int) -> np.nd
                            f"{exc}") from None
     p = np.asarray(p, dtype=np.float64).reshape(surface.n_faces, -1)
     return p.mean(axis=1)
+
+
+def _nodal_pressure(plot: PlotFile, surface: PlotSurface, pressure: np.ndarray,
+                    state: int) -> np.ndarray:
+    """(n_nodes,) area-weighted nodal pressure of a triangle surface (0 off the surface)."""
+    if not np.all(surface.nodes_per_face == 3):
+        raise ResultsError(f"{plot.path}: nodal contact pressure needs a triangle surface; "
+                           f"{surface.name} has quads")
+    return nodal_pressure(Surface(_deformed(plot, state), surface.faces[:, :3]), pressure)
 
 
 def _title(name: str, quantity: str, plot: PlotFile, state: int) -> str:
@@ -106,7 +117,7 @@ def _pv_domain(plot, domain, vm, state, path):
                "von Mises stress (MPa)", path, _clim(vm))
 
 
-def _pv_surface(plot, surface, pressure, state, path):
+def _pv_surface(plot, surface, pressure, state, path, nodal=None):
     import pyvista
 
     x = _deformed(plot, state)
@@ -118,10 +129,14 @@ def _pv_surface(plot, surface, pressure, state, path):
         faces.append(n)
         faces.extend(remap[f[:n]].tolist())
     poly = pyvista.PolyData(x[used], np.array(faces, dtype=np.int64))
-    poly.cell_data["contact pressure (MPa)"] = pressure
-    _pv_render(poly, "contact pressure (MPa)",
-               _title(surface.name, "contact pressure", plot, state),
-               "contact pressure (MPa)", path, _clim(pressure))
+    name = "contact pressure (MPa)"
+    if nodal is None:
+        poly.cell_data[name] = pressure
+        what, clim = "contact pressure", _clim(pressure)
+    else:
+        poly.point_data[name] = nodal[used]
+        what, clim = "contact pressure (nodal, area-weighted)", _clim(nodal[used])
+    _pv_render(poly, name, _title(surface.name, what, plot, state), name, path, clim)
 
 
 # --- matplotlib --------------------------------------------------------------------------
@@ -183,10 +198,13 @@ def _mpl_domain(plot, domain, vm, state, path):
                path)
 
 
-def _mpl_surface(plot, surface, pressure, state, path):
+def _mpl_surface(plot, surface, pressure, state, path, nodal=None):
+    what = "contact pressure"
+    if nodal is not None:  # matplotlib colours faces only: the mean of each face's nodes
+        pressure = nodal[surface.faces[:, :3]].mean(axis=1)
+        what += " (nodal, area-weighted; face = mean of its nodes)"
     _mpl_polys(_deformed(plot, state), surface.faces, pressure,
-               _title(surface.name, "contact pressure", plot, state),
-               "contact pressure (MPa)", path)
+               _title(surface.name, what, plot, state), "contact pressure (MPa)", path)
 
 
 # --- public ------------------------------------------------------------------------------
@@ -228,14 +246,21 @@ def picture_von_mises(plot: PlotFile, domain: str, path: str | os.PathLike[str],
 
 
 def picture_contact_pressure(plot: PlotFile, surface: str, path: str | os.PathLike[str], *,
-                             state: int = -1, backend: str | None = None) -> Path:
-    """Render contact pressure on ``surface`` (deformed, state ``state``) to a PNG."""
+                             state: int = -1, backend: str | None = None,
+                             nodal: bool = False) -> Path:
+    """Render contact pressure on ``surface`` (deformed, state ``state``) to a PNG.
+
+    ``nodal`` draws the area-weighted nodal pressure
+    (:func:`~cargen_fe.results.contact.nodal_pressure`) as a continuous field instead of
+    FEBio's value per face (a triangle surface only).
+    """
     path = Path(path)
     surf = plot.mesh.surface(surface)
     p = _surface_pressure(plot, surf, state)
+    pn = _nodal_pressure(plot, surf, p, state) if nodal else None
     return _render(backend, path, f"contact pressure of {surface}",
                    lambda b: (_pv_surface if b == "pyvista" else _mpl_surface)(
-                       plot, surf, p, state, path))
+                       plot, surf, p, state, path, pn))
 
 
 def picture_histogram(plot: PlotFile, domain: str, path: str | os.PathLike[str], *,
@@ -267,7 +292,8 @@ def write_pictures(plot: PlotFile, outdir: str | os.PathLike[str], stem: str, *,
 
     For each cartilage domain (name contains ``cart``): ``<stem>_vonmises_<domain>.png`` and
     ``<stem>_hist_<domain>.png``; for each surface in ``surfaces`` (default: every surface
-    with non-zero contact pressure): ``<stem>_pressure_<surface>.png``.
+    with non-zero contact pressure): ``<stem>_pressure_<surface>.png`` (per face) and, for a
+    triangle surface, ``<stem>_pressure_<surface>_nodal.png`` (area-weighted nodal values).
 
     Returns
     -------
@@ -300,4 +326,8 @@ def write_pictures(plot: PlotFile, outdir: str | os.PathLike[str], stem: str, *,
             continue
         written.append(picture_contact_pressure(plot, name, out / f"{stem}_pressure_{name}.png",
                                                 state=state, backend=b))
+        if np.all(plot.mesh.surface(name).nodes_per_face == 3):
+            written.append(picture_contact_pressure(
+                plot, name, out / f"{stem}_pressure_{name}_nodal.png", state=state,
+                backend=b, nodal=True))
     return written

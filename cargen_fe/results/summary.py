@@ -31,7 +31,9 @@ import numpy as np
 
 from ..febio.logfile import LogData
 from ..febio.xplt import PlotDomain, PlotFile, PlotSurface, named
+from ..surface import Surface
 from ..topology import face_neighbours
+from .contact import JUMP_MEDIAN_LIMIT, PEAK_P99_LIMIT, ContactSmoothness, contact_smoothness
 
 __all__ = [
     "PEAK_RATIO_LIMIT",
@@ -163,7 +165,9 @@ class SurfaceStats:
     ``pressure_mean`` is area-weighted over the faces in contact (pressure > 0) and
     ``pressure_p95`` the 95th percentile of those faces' pressures.
     ``contact_area_source`` is ``"plot"`` (FEBio's ``contact area``) or ``"faces"`` (sum of
-    deformed areas of faces with positive pressure).
+    deformed areas of faces with positive pressure). ``smoothness`` (triangle surfaces in
+    contact) holds the neighbour jumps, the percentiles and the peak ratio of the face map
+    (:func:`~cargen_fe.results.contact.contact_smoothness`).
     """
 
     surface: str
@@ -176,17 +180,26 @@ class SurfaceStats:
     faces_in_contact: int
     max_face_id: int | None
     pressure_p95: float | None = None
+    smoothness: ContactSmoothness | None = None
 
     def to_dict(self) -> dict:
+        sm = self.smoothness
         return {"surface": self.surface, "articulating": self.articulating,
                 "n_faces": self.n_faces,
                 "contact_pressure": {"max": _r(self.pressure_max),
                                      "mean": _r(self.pressure_mean),
+                                     "p99": _r(sm.p99) if sm else None,
                                      "p95": _r(self.pressure_p95), "unit": "MPa",
                                      "max_face_id": self.max_face_id},
                 "contact_area": {"value": _r(self.contact_area), "unit": "mm^2",
                                  "source": self.contact_area_source},
-                "faces_in_contact": self.faces_in_contact}
+                "faces_in_contact": self.faces_in_contact,
+                "smoothness": None if sm is None else {
+                    "jump_median": _r(sm.jump_median), "jump_p95": _r(sm.jump_p95),
+                    "peak_ratio": _r(sm.peak_ratio), "holes": sm.holes,
+                    "pairs": sm.pairs, "checkerboard": sm.checkerboard,
+                    "limits": {"jump_median": JUMP_MEDIAN_LIMIT,
+                               "peak_ratio": PEAK_P99_LIMIT}}}
 
 
 @dataclass(frozen=True)
@@ -345,6 +358,7 @@ def _surface_stats(surf: PlotSurface, pressure: np.ndarray | None, area_var: np.
     src = None
     n_contact = 0
     max_face = None
+    smooth = None
     if pressure is not None:
         p = np.asarray(pressure, dtype=np.float64).reshape(surf.n_faces, -1)
         p = p.mean(axis=1) if p.shape[1] > 1 else p[:, 0]
@@ -363,6 +377,8 @@ def _surface_stats(surf: PlotSurface, pressure: np.ndarray | None, area_var: np.
                 p95 = float(np.percentile(p[on], 95.0))
                 if area_var is None:
                     area, src = float(fa[on].sum()), "faces"
+                if np.all(surf.nodes_per_face == 3):
+                    smooth = contact_smoothness(Surface(nodes_now, surf.faces[:, :3]), p)
             else:
                 pmean = p95 = 0.0
                 if area_var is None:
@@ -372,7 +388,7 @@ def _surface_stats(surf: PlotSurface, pressure: np.ndarray | None, area_var: np.
     return SurfaceStats(surface=surf.name, articulating=articulating, n_faces=surf.n_faces,
                         pressure_max=pmax, pressure_mean=pmean, contact_area=area,
                         contact_area_source=src, faces_in_contact=n_contact,
-                        max_face_id=max_face, pressure_p95=p95)
+                        max_face_id=max_face, pressure_p95=p95, smoothness=smooth)
 
 
 def _match_block(log: LogData, t: float, index: int, n_states: int) -> int | None:
@@ -389,15 +405,27 @@ def _match_block(log: LogData, t: float, index: int, n_states: int) -> int | Non
 
 
 def _reactions(logfiles: Mapping[str, LogData], t: float, index: int, n_states: int,
-               plot: PlotFile, state: int, held: Sequence[str]) -> list[ReactionStats]:
+               plot: PlotFile, state: int, held: Sequence[str],
+               materials: Sequence[str] = ()) -> list[ReactionStats]:
+    """Reactions on held node sets (logfile ``Rx;Ry;Rz``, plot ``reaction forces``) and on
+    rigid bodies (``rigid_body_data`` ``Fx;Fy;Fz``, named by their material)."""
     out: list[ReactionStats] = []
     for name, log in logfiles.items():
-        if not all(log.has(c) for c in ("Rx", "Ry", "Rz")):
+        rigid = log.kind == "rigid_body" and all(log.has(c) for c in ("Fx", "Fy", "Fz"))
+        if not rigid and not all(log.has(c) for c in ("Rx", "Ry", "Rz")):
             continue
         j = _match_block(log, t, index, n_states)
         if j is None:
             continue
         block = log.blocks[j]
+        if rigid:
+            cols = [log.index(c) for c in ("Fx", "Fy", "Fz")]
+            for k, mid in enumerate(block.ids.tolist()):
+                body = materials[mid - 1] if 0 < mid <= len(materials) else f"rigid body {mid}"
+                f = tuple(float(block.values[k, c]) for c in cols)
+                out.append(ReactionStats(node_set=body, source=f"{name} (rigid body)",
+                                         force=f, n_nodes=0))  # type: ignore[arg-type]
+            continue
         f = tuple(float(block.values[:, log.index(c)].sum()) for c in ("Rx", "Ry", "Rz"))
         out.append(ReactionStats(node_set=log.set_name or "(all nodes)", source=name,
                                  force=f, n_nodes=int(block.ids.size)))  # type: ignore[arg-type]
@@ -445,10 +473,12 @@ def summarise(plot: PlotFile, *, info=None, logfiles: Mapping[str, LogData] | No
     geos = [_DomainGeometry(d, mesh.nodes) for d in mesh.domains]
     artic = set(info.articulating_surfaces) if info is not None else None
     held = []
+    materials: list[str] = []
     if info is not None:
         held = [b.node_set for b in info.boundaries
                 if b.node_set and ("zero" in b.type or "prescribed" in b.type or
                                    "fix" in b.type)]
+        materials = [name for name, _ in info.materials]
     has_stress = "stress" in plot.variables("domain")
     if not has_stress:
         logger.warning("%s: no 'stress' plot variable; no von Mises statistics",
@@ -485,7 +515,7 @@ def summarise(plot: PlotFile, *, info=None, logfiles: Mapping[str, LogData] | No
                 else:
                     is_art = p is not None and bool(np.any(np.asarray(p) > 0))
                 sstats.append(_surface_stats(surf, p, adat.get(surf.name), now, is_art))
-        reacts = _reactions(logfiles, st.time, i, plot.n_states, plot, i, held)
+        reacts = _reactions(logfiles, st.time, i, plot.n_states, plot, i, held, materials)
         out_states.append(StateSummary(index=i, time=st.time, status=st.status,
                                        domains=tuple(dstats), surfaces=tuple(sstats),
                                        reactions=tuple(reacts)))
@@ -514,7 +544,19 @@ def summarise(plot: PlotFile, *, info=None, logfiles: Mapping[str, LogData] | No
                     notes.append(
                         f"{c.secondary} shows no contact pressure: it is the secondary surface "
                         f"of the single-pass contact {c.name}, and FEBio reports pressure on the "
-                        f"primary ({c.primary}) only; set sliding.two_pass = true for both")
+                        f"primary ({c.primary}) only; sliding.two_pass = true reports both "
+                        f"(twice the constraints: slower, and a less smooth map)")
+        for sf in fin.surfaces:
+            sm = sf.smoothness
+            if sf.articulating and sm is not None and sm.checkerboard:
+                notes.append(
+                    f"contact pressure on {sf.surface} is not smooth: median jump between "
+                    f"neighbouring faces {100 * (sm.jump_median or 0):.0f} % of the mean "
+                    f"pressure in contact (limit {100 * JUMP_MEDIAN_LIMIT:.0f} %), peak "
+                    f"{sm.peak_ratio or 0:.2f} x the 99th percentile (limit "
+                    f"{PEAK_P99_LIMIT:g}), {sm.holes} faces at zero inside the contact zone; "
+                    f"peak and area depend on the faces the contact points fell on (with "
+                    f"augmented Lagrangian use sliding.smooth_aug = true)")
         if artic and not any(s.articulating for s in fin.surfaces):
             notes.append(f"no contact data on the articulating surfaces "
                          f"({', '.join(sorted(artic))}) in the plot file")

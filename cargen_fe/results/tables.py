@@ -89,6 +89,15 @@ def _state_rows(st: StateSummary) -> Iterator[tuple]:
                         ("contact_area", s.contact_area, "mm^2"),
                         ("faces_in_contact", s.faces_in_contact, "")):
             yield (*base, q, _fmt(v), u)
+        sm = s.smoothness
+        if sm is not None:
+            for q, v, u in (("contact_pressure_p99", sm.p99, "MPa"),
+                            ("pressure_peak_ratio", sm.peak_ratio, ""),
+                            ("pressure_jump_median", sm.jump_median, ""),
+                            ("pressure_jump_p95", sm.jump_p95, ""),
+                            ("pressure_holes", sm.holes, ""),
+                            ("pressure_checkerboard", int(sm.checkerboard), "")):
+                yield (*base, q, _fmt(v), u)
     for r in st.reactions:
         base = (st.index, t, "node_set", r.node_set)
         for q, v in (("reaction_x", r.force[0]), ("reaction_y", r.force[1]),
@@ -156,14 +165,22 @@ def format_table(summary: ResultsSummary, state: int = -1) -> str:
         lines.append("contact" + (" (articulating surfaces)" if shown != list(st.surfaces)
                                   else ""))
         head = (f"{'surface':<22}{'role':<13}{'p max MPa':>10}{'p mean MPa':>11}"
-                f"{'area mm^2':>11}{'faces in contact':>18}")
+                f"{'p95 MPa':>9}{'area mm^2':>11}{'faces in contact':>18}{'max/p99':>8}"
+                f"{'jump':>7}  flag")
         lines.append(head)
         lines.append("-" * len(head))
         for s in shown:
             role = "articulating" if s.articulating else "tied/other"
+            sm = s.smoothness
+            jump = f"{100 * sm.jump_median:.0f}%" if sm and sm.jump_median is not None else "-"
             lines.append(f"{s.surface:<22}{role:<13}{_g(s.pressure_max, 10)}"
-                         f"{_g(s.pressure_mean, 11)}{_g(s.contact_area, 11)}"
-                         f"{f'{s.faces_in_contact}/{s.n_faces}':>18}")
+                         f"{_g(s.pressure_mean, 11)}{_g(s.pressure_p95)}"
+                         f"{_g(s.contact_area, 11)}"
+                         f"{f'{s.faces_in_contact}/{s.n_faces}':>18}"
+                         f"{_g(sm.peak_ratio if sm else None, 8, 3)}{jump:>7}  "
+                         f"{'CHECKERBOARD?' if sm and sm.checkerboard else ''}")
+        lines.append("(jump = median difference between neighbouring faces / mean pressure "
+                     "in contact)")
     if st.reactions:
         lines.append("")
         lines.append("reaction force (N)")

@@ -1,0 +1,3 @@
+		<bc name="$name" node_set="$node_set" type="rigid">
+			<rb>$rb</rb>
+		</bc>

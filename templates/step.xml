@@ -1,0 +1,4 @@
+		<step id="$id" name="$name">
+$control
+$sections
+		</step>
