@@ -52,6 +52,7 @@ from .errors import (
     ValidationError,
 )
 from .febio.gap_writer import GapLoad, write_gap_feb
+from .febio.progress import ProgressReader, SolveProgress
 from .febio.reader import read_feb_parts
 from .febio.runner import RunResult, run_febio
 from .febio.scenario import Scenario, load_scenario
@@ -66,6 +67,7 @@ from .meshing.quality import QualityReport, QualityThresholds, quality_report
 from .part import HIP_PARTS, Part
 from .phantom import GapPhantom, HipPhantom, gap_phantom, hip_phantom, sacrum_phantom
 from .pipeline import PipelineOptions, PipelineResult, run_pipeline
+from .results.contact import ContactSmoothness, contact_smoothness, nodal_pressure
 from .results.locate import load_results
 from .results.summary import ResultsSummary
 from .stages import (
@@ -113,3 +115,7 @@ __all__ += [
     "gap_checks", "gap_measures", "gap_layer_part", "mesh_gap", "mesh_hip_with_sacrum",
     "write_gap_feb", "gap_stage", "gap_phantom", "sacrum_phantom",
 ]
+
+#: Solve progress and contact-pressure smoothness (issue 13).
+__all__ += ["SolveProgress", "ProgressReader", "ContactSmoothness", "contact_smoothness",
+            "nodal_pressure"]

@@ -601,7 +601,8 @@ def run_febio(feb: str | os.PathLike[str], *, febio: str | None = None,
                     _kill_group(proc)
                     break
                 with lock:
-                    report(reader.tick())
+                    if reader.state.termination is None:  # no ticks after the last line
+                        report(reader.tick())
     except BaseException:
         _kill_group(proc)
         raise

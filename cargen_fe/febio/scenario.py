@@ -242,7 +242,7 @@ class SlidingContact(_Contact):
     peak; smoothed: 10 % and 23 MPa, the contact force 3 % lower, README "Contact pressure").
 
     ``search_radius`` 1 mm (absolute, mm): larger than the penetration and the approach per
-    time step (<= 0.05 mm with the default ``dtmax``), smaller than the cartilage thickness so
+    time step (<= 0.1 mm with the default ``dtmax``), smaller than the cartilage thickness so
     a node never projects onto the far side of the other cartilage.
 
     ``primary`` is ``"auto"`` (default), ``"femur_cart"`` or ``"pelvis_cart"``. Auto takes the
@@ -353,15 +353,18 @@ class Load:
 class Control:
     """Static analysis from time 0 to 1 in ``time_steps`` steps with automatic time stepping.
 
-    20 steps (0.05 mm of push per step at 1 mm), ``dtmax`` equal to the initial step so a step
-    never covers more than 5 % of the load (contact status changes stay small), ``dtmin`` 1e-4
-    so the stepper can cut back 9 times on a hard step, ``max_retries`` 10 and ``opt_iter`` 15
-    (full-Newton iteration counts with contact are typically 5-15).
+    10 steps (0.1 mm of push per step at 1 mm) with ``dtmax`` equal to the initial step:
+    with the quasi-Newton solver and the penalty contact of the load steps, 10 steps gave
+    the same answer as 20 (contact force within 0.4 % on the phantom, equal on the shared
+    hip) in fewer iterations (shared hip: 94 against 131, 3.6 instead of 8.2 minutes), and
+    the shared hip's first step converged without the cutbacks the smaller first step
+    needed. ``dtmin`` 1e-4 lets the stepper cut back many times on a hard step,
+    ``max_retries`` 10 and ``opt_iter`` 15 (the iteration count the stepper aims at).
     """
 
-    time_steps: int = 20
+    time_steps: int = 10
     dtmin: float = 1e-4
-    dtmax: float = 0.05
+    dtmax: float = 0.1
     max_retries: int = 10
     opt_iter: int = 15
     plot_level: str = "PLOT_MAJOR_ITRS"
