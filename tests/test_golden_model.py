@@ -2,9 +2,10 @@
 
 The whole chain (phantom -> cartilage -> meshes -> ``.feb``) runs at a coarse 5 mm edge
 length; the SHA-256 of the written model must match the record in ``golden/``. With
-``bone_mesh.mode = "full"`` (the bones as segmented) the record is the one reviewed before
-issue 13, so the full-resolution path is unchanged; the graded record (the default since
-issue 13, joint size 5 mm to stay small) guards the bone adaptation. A change that alters a
+``bone_mesh.mode = "full"`` (the bones as segmented) the record guards the full-resolution
+path (its meshes are those reviewed before issue 13; the scenario's contact and solver
+settings changed with issue 13); the graded record (the default since issue 13, joint size
+5 mm to stay small) guards the bone adaptation. A change that alters a
 model on purpose regenerates the records with ``CARGEN_REGEN_GOLDEN=1 pytest
 tests/test_golden_model.py`` and says why in its commit.
 """

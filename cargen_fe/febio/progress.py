@@ -113,11 +113,11 @@ class SolveProgress(Record):
     final_time: float | None = None
     step: int = 0
     step_time: float | None = None
-    iterations: int = 0
+    iterations: int = 0  # of the current step attempt
     reformations: int = 0
     augmentations: int = 0
-    retries: int = 0
-    steps_converged: int = 0
+    retries: int = 0  # of the current step
+    steps_converged: int = 0  # over the run so far
     total_iterations: int = 0
     total_reformations: int = 0
     convergence: float | None = None

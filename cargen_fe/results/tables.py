@@ -62,6 +62,15 @@ def summary_rows(summary: ResultsSummary) -> Iterator[tuple]:
         yield from _state_rows(st)
 
 
+#: The CSV rows of a surface's pressure smoothness: ContactSmoothness field -> (quantity, unit).
+_SMOOTHNESS_ROWS = {"p99": ("contact_pressure_p99", "MPa"),
+                    "peak_ratio": ("pressure_peak_ratio", ""),
+                    "jump_median": ("pressure_jump_median", ""),
+                    "jump_p95": ("pressure_jump_p95", ""),
+                    "holes": ("pressure_holes", ""),
+                    "checkerboard": ("pressure_checkerboard", "")}
+
+
 def _state_rows(st: StateSummary) -> Iterator[tuple]:
     t = f"{st.time:.9g}"
     for d in st.domains:
@@ -89,15 +98,9 @@ def _state_rows(st: StateSummary) -> Iterator[tuple]:
                         ("contact_area", s.contact_area, "mm^2"),
                         ("faces_in_contact", s.faces_in_contact, "")):
             yield (*base, q, _fmt(v), u)
-        sm = s.smoothness
-        if sm is not None:
-            for q, v, u in (("contact_pressure_p99", sm.p99, "MPa"),
-                            ("pressure_peak_ratio", sm.peak_ratio, ""),
-                            ("pressure_jump_median", sm.jump_median, ""),
-                            ("pressure_jump_p95", sm.jump_p95, ""),
-                            ("pressure_holes", sm.holes, ""),
-                            ("pressure_checkerboard", int(sm.checkerboard), "")):
-                yield (*base, q, _fmt(v), u)
+        if s.smoothness is not None:
+            for key, (q, u) in _SMOOTHNESS_ROWS.items():
+                yield (*base, q, _fmt(getattr(s.smoothness, key)), u)
     for r in st.reactions:
         base = (st.index, t, "node_set", r.node_set)
         for q, v in (("reaction_x", r.force[0]), ("reaction_y", r.force[1]),
