@@ -2,8 +2,9 @@
 bones pushed by its reaction.
 
 The phantom at a 3 mm edge, its bones graded to a 3 mm joint size (as ``cargen-fe demo
---edge 3`` makes them), solves in one to two minutes with the default scenario (a coarser phantom resolves the pressure gradient too coarsely for the smoothness
-limits: at 4 mm the median neighbour jump is 17 %, from the gradient, not a checkerboard).
+--edge 3`` makes them), solves in one to two minutes with the default scenario (a coarser
+phantom resolves the pressure gradient too coarsely for the smoothness limits: at 4 mm the
+median neighbour jump is 17 %, from the gradient, not a checkerboard).
 Rigid bones driven by the deformable model's reaction force must give the same force on the
 femur and a contact zone like the deformable model's; both pressure maps must be smooth
 (issue 13: median neighbour jump <= 15 % of the mean, peak <= 1.5 x p99).
@@ -34,7 +35,7 @@ def mesh_dir(tmp_path_factory):
     graded = override(HipParams(), {"bone_mesh.mode": "graded", "bone_mesh.joint_size": 3.0})
     res = run_pipeline(femur, pelvis, tmp / "out",
                        PipelineOptions(cartilage=CartilageOptions(graded)), stop_after="mesh")
-    assert res.stages["cartilage"].summary["bone_mesh"]["mode"] == "graded"
+    assert res.stages["bones"].summary["bone_mesh"]["mode"] == "graded"
     return res.stages["mesh"].folder
 
 
