@@ -13,14 +13,13 @@ from ._common import add_output_flags, add_param_flags, emit, say
 from .run import add_pipeline_flags, options_from_args
 
 HELP = "run a cohort (one subject per row of a CSV or TOML file) as Dask tasks"
+DESCRIPTION = """Each subject is 'cargen-fe run' in OUTDIR/<id>/ (provenance, skip-if-
+unchanged); OUTDIR gets cohort.csv, cohort.json and cohort.png. Exit code 0: every subject ok;
+1: some failed (the table says which); 2: a bad cohort or usage (nothing started)."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser(
-        "batch", help=HELP, description=HELP + ". Each subject is 'cargen-fe run' in "
-        "OUTDIR/<id>/ (provenance, skip-if-unchanged); OUTDIR gets cohort.csv, cohort.json "
-        "and cohort.png. Exit code 0: every subject ok; 1: some failed (the table says "
-        "which); 2: a bad cohort or usage (nothing started).")
+    p = sub.add_parser("batch", help=HELP, description=f"{HELP}. {DESCRIPTION}")
     p.add_argument("cohort", type=Path, nargs="?",
                    help="CSV or TOML: id,femur,pelvis and optional sacrum, params, scenario, "
                         "units, backend, layers, cartilage_cell and SECTION.KEY columns; relative "

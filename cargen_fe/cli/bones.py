@@ -16,15 +16,15 @@ from ._common import (
 )
 
 HELP = "clean the bone surfaces and adapt them to the joint (the first stage of run)"
+DESCRIPTION = """Writes femur.ply, pelvis.ply (and sacrum.ply) in mm: graded, each bone is
+remeshed to bone_mesh.joint_size in the joint, growing to bone_mesh.far_size away from it; with
+--bone-mesh full it is cleaned and every triangle kept. bones.json records the cleaning, the
+faces before and after and the distance to the segmented bone. Give its files to 'cargen-fe
+cartilage'."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser(
-        "bones", help=HELP, description=HELP + ". Writes femur.ply, pelvis.ply (and "
-        "sacrum.ply) in mm, graded: remeshed to bone_mesh.joint_size in the joint growing to "
-        "bone_mesh.far_size away from it (--bone-mesh full: cleaned, every triangle kept), "
-        "and bones.json (cleaning, faces before and after, distance to the segmented bone). "
-        "Give its files to 'cargen-fe cartilage'.")
+    p = sub.add_parser("bones", help=HELP, description=f"{HELP}. {DESCRIPTION}")
     add_hip_inputs(p)
     p.add_argument("--sacrum", type=Path, metavar="SACRUM",
                    help="also the sacrum (the pelvis is then graded to the sacroiliac joint "

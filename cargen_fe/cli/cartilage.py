@@ -14,14 +14,14 @@ from ._common import (
 )
 
 HELP = "generate femoral and acetabular cartilage from femur and pelvis surfaces"
+DESCRIPTION = """(used as given: 'cargen-fe bones' first adapts them to the joint, as run does).
+Writes the cleaned bones, the closed cartilage surfaces, their bone-side and articulating
+surfaces (PLY), the exact arrays (cartilage.npz), the parameters used (params.toml) and the
+measures (measures.json)."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser(
-        "cartilage", help=HELP, description=HELP + " (used as given: 'cargen-fe bones' first "
-        "adapts them to the joint, as run does). Writes the cleaned bones, the closed "
-        "cartilage surfaces, their bone-side and articulating surfaces (PLY), the exact arrays "
-        "(cartilage.npz), the parameters used (params.toml) and the measures (measures.json).")
+    p = sub.add_parser("cartilage", help=HELP, description=f"{HELP} {DESCRIPTION}")
     add_hip_inputs(p)
     add_param_flags(p)
     p.add_argument("--picture", action="store_true",

@@ -12,6 +12,10 @@ from ._common import add_output_flags, emit, say
 from .mesh import add_threshold_flags, thresholds_from_args
 
 HELP = "report the element quality of a mesh (any meshio format, a .feb, or a mesh folder)"
+DESCRIPTION = """For a .feb file the FEBio 4.0 validator runs too (schema and FEBio's parser
+rules). Tet, wedge and hex cells are measured (volume, dihedral angles, scaled Jacobian, radius,
+aspect and edge ratios) against the gate. Exits 1 when an element fails the gate or the .feb has
+errors."""
 EXIT_FAILED = 1
 
 #: meshio cell blocks that are checked, with their FEBio names.
@@ -19,11 +23,7 @@ _MESHIO_CELLS = {"tetra": "tet4", "wedge": "penta6", "hexahedron": "hex8"}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser(
-        "check", help=HELP, description=HELP + ". For a .feb file the FEBio 4.0 validator runs "
-        "too (schema and FEBio's parser rules). Tet, wedge and hex cells are measured "
-        "(volume, dihedral angles, scaled Jacobian, radius, aspect and edge ratios) against "
-        "the gate. Exits 1 when an element fails the gate or the .feb has errors.")
+    p = sub.add_parser("check", help=HELP, description=f"{HELP}. {DESCRIPTION}")
     p.add_argument("file", type=Path, metavar="FILE",
                    help="a volume mesh (VTU, VTK, MSH, INP, MESH, ...), a .feb, or a folder "
                         "written by 'cargen-fe mesh'")

@@ -9,16 +9,15 @@ from ..errors import ValidationError
 from ._common import add_output_flags, add_scenario_flags, emit, say, scenario_from_args
 
 HELP = "write the FEBio 4.0 model (.feb) of a meshed hip"
+DESCRIPTION = """Reads the four parts written by the meshing stage, runs the pre-solve checks
+(inverted elements, surface orientation, initial cartilage penetration, displacement against
+cartilage thickness), writes the model (validated against the schema and FEBio's parser rules)
+and the scenario used (<model>.scenario.toml beside it)."""
 EXIT_FAILED = 1
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser(
-        "feb", help=HELP, description=HELP + ". Reads the four parts written by the meshing "
-        "stage, runs the pre-solve checks (inverted elements, surface orientation, initial "
-        "cartilage penetration, displacement against cartilage thickness), writes the model "
-        "(validated against the schema and FEBio's parser rules) and the scenario used "
-        "(<model>.scenario.toml beside it).")
+    p = sub.add_parser("feb", help=HELP, description=f"{HELP}. {DESCRIPTION}")
     p.add_argument("mesh_dir", type=Path, metavar="MESH_DIR",
                    help="folder written by the meshing stage (cargen-fe mesh)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="FEB",

@@ -9,6 +9,11 @@ from ..errors import QualityError
 from ._common import add_output_flags, emit, say
 
 HELP = "mesh the bones (tets) and cartilages (layered) of a cartilage folder; quality gate"
+DESCRIPTION = """Bones: surface repair outside the cartilage footprint, TetGen with the surface
+kept (footprint = cartilage base, distance 0) and sliver removal; or fTetWild (slow, surface
+rebuilt). Cartilage: layers of wedges (penta6) or tets built on the bone-side triangles. Writes
+per part NAME.npz (exact arrays), NAME.vtu and NAME_surfaces.vtu (ParaView), parts.json,
+quality.json, quality.txt and histograms/*.png. Exits 1 when an element fails the gate."""
 EXIT_FAILED = 1
 
 
@@ -43,13 +48,7 @@ def thresholds_from_args(args: argparse.Namespace):
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser(
-        "mesh", help=HELP, description=HELP + ". Bones: surface repair outside the cartilage "
-        "footprint, TetGen with the surface kept (footprint = cartilage base, distance 0) and "
-        "sliver removal; or fTetWild (slow, surface rebuilt). Cartilage: layers of wedges "
-        "(penta6) or tets built on the bone-side triangles. Writes per part NAME.npz (exact "
-        "arrays), NAME.vtu and NAME_surfaces.vtu (ParaView), parts.json, quality.json, "
-        "quality.txt and histograms/*.png. Exits 1 when an element fails the gate.")
+    p = sub.add_parser("mesh", help=HELP, description=f"{HELP}. {DESCRIPTION}")
     p.add_argument("cartilage_dir", type=Path, metavar="CARTILAGE_DIR",
                    help="folder written by 'cargen-fe cartilage' (or by 'cargen-fe gap')")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="MESH_DIR",
