@@ -9,7 +9,10 @@ call to the end (cluster start and stop included) and without the cluster start.
 
 Run: python benchmarks/bench_batch.py [--repeat N] [--workdir DIR]
 Target (issue 10): batch of 2 <= 1.3 x one alone. The machine is shared: the load average
-is printed before and after each measurement; measure when it is below 1.5. The CPU time
+is printed before and after each measurement; measure when it is below 1.5. Linux puts each
+terminal session in its own scheduling group (``/proc/sys/kernel/sched_autogroup_enabled``),
+so ``nice`` does not rank this benchmark against a job of another session; raise the
+benchmark's group instead (as root: ``echo -15 > /proc/self/autogroup`` in its shell). The CPU time
 (user + sys of every process involved, from ``getrusage(RUSAGE_CHILDREN)``) is printed too:
 it does not depend on the load, so CPU per subject in the batch against alone shows the
 overhead of the cohort runner, and CPU / wall of the subject alone how many cores one
@@ -93,8 +96,9 @@ def batch(out: Path, workers: int) -> tuple[float, str]:
     bad = [r["id"] for r in rows if r["status"] != "ok"]
     if bad:
         raise SystemExit(f"subjects failed: {bad}")
-    per = " | ".join(f"{r['id']}: cartilage {r['seconds_cartilage']:.1f} mesh "
-                     f"{r['seconds_mesh']:.1f} feb {r['seconds_feb']:.1f}" for r in rows)
+    per = " | ".join(f"{r['id']}: bones {r['seconds_bones']:.1f} cartilage "
+                     f"{r['seconds_cartilage']:.1f} mesh {r['seconds_mesh']:.1f} feb "
+                     f"{r['seconds_feb']:.1f}" for r in rows)
     return total, per
 
 
