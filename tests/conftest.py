@@ -60,3 +60,16 @@ def febio_fixtures() -> Path:
     if not FEBIO_FIXTURES.is_dir():
         pytest.skip(f"FEBio fixtures not found at {FEBIO_FIXTURES}")
     return FEBIO_FIXTURES
+
+
+@pytest.fixture
+def small_feb(tmp_path, febio_fixtures) -> Path:
+    """A copy of the small tied-sliding blocks model (``tmp_path/run/model_small.feb``),
+    beside which a (fake) FEBio may write its outputs."""
+    import shutil
+
+    d = tmp_path / "run"
+    d.mkdir()
+    feb = d / "model_small.feb"
+    shutil.copy(febio_fixtures / "blocks_tied_sliding" / "model_small.feb", feb)
+    return feb

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 
 import pytest
 from _fake_febio import fake_env, make_fake_febio
@@ -69,12 +68,8 @@ def test_report_quiet(febio_fixtures, tmp_path, capsys):
 
 
 @pytest.fixture
-def model(tmp_path, febio_fixtures):
-    d = tmp_path / "case"
-    d.mkdir()
-    feb = d / "model_small.feb"
-    shutil.copy(febio_fixtures / "blocks_tied_sliding" / "model_small.feb", feb)
-    return feb
+def model(small_feb):
+    return small_feb
 
 
 def test_solve_with_fake_febio(model, tmp_path, monkeypatch, febio_fixtures, capsys):

@@ -154,14 +154,8 @@ def _replay_fixture_text():
 
 
 @pytest.fixture
-def model(tmp_path, febio_fixtures):
-    import shutil
-
-    d = tmp_path / "run"
-    d.mkdir()
-    feb = d / "model_small.feb"
-    shutil.copy(febio_fixtures / "blocks_tied_sliding" / "model_small.feb", feb)
-    return feb
+def model(small_feb):
+    return small_feb
 
 
 def test_solve_json_progress_on_stderr(model, tmp_path, monkeypatch, febio_fixtures, capsys):

@@ -138,12 +138,8 @@ def test_find_order(no_febio, monkeypatch, tmp_path):
 
 
 @pytest.fixture
-def model(tmp_path, febio_fixtures):
-    d = tmp_path / "run"
-    d.mkdir()
-    feb = d / "model_small.feb"
-    shutil.copy(febio_fixtures / "blocks_tied_sliding" / "model_small.feb", feb)
-    return feb
+def model(small_feb):
+    return small_feb
 
 
 def test_run_normal_with_progress(model, tmp_path, monkeypatch, febio_fixtures):
