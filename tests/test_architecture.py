@@ -1,6 +1,7 @@
 """The package's layers: no module imports a layer above its own (checked with ``ast``).
 
-    base       errors, _version, _atomic, _process, records, topology, config, surface, part
+    base       errors, _version, _atomic, _process, records, topology, config, surface, part,
+               stats
     geometry   geometry/, cleaning, io, phantom, render
     cartilage  cartilage/
     meshing    meshing/
@@ -24,7 +25,7 @@ PKG = Path(__file__).resolve().parents[1] / "cargen_fe"
 
 LAYERS = [
     ("base", {"errors", "_version", "_atomic", "_process", "records", "topology", "config",
-              "surface", "part"}),
+              "surface", "part", "stats"}),
     ("geometry", {"geometry", "cleaning", "io", "phantom", "render"}),
     ("cartilage", {"cartilage"}),
     ("meshing", {"meshing"}),

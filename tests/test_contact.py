@@ -19,6 +19,7 @@ from cargen_fe.results.contact import (
 )
 from cargen_fe.results.summary import summarise
 from cargen_fe.results.tables import format_table, summary_rows
+from cargen_fe.stats import weighted_quantile
 from cargen_fe.surface import Surface
 
 
@@ -46,7 +47,9 @@ def test_smooth_map_is_smooth():
     sm = contact_smoothness(s, p)
     assert sm is not None and not sm.checkerboard
     assert sm.jump_median < 0.1 and sm.holes == 0
-    assert sm.peak_ratio == pytest.approx(p.max() / np.percentile(p[p > 0], 99))
+    on = p > 0
+    p99 = weighted_quantile(p[on], s.face_areas[on], 0.99)
+    assert sm.peak_ratio == pytest.approx(p.max() / p99)
     on = p > 0
     area = s.face_areas
     assert sm.mean == pytest.approx(np.sum(p[on] * area[on]) / area[on].sum())
@@ -61,6 +64,23 @@ def test_checkerboard_is_flagged():
     sm = contact_smoothness(s, p)
     assert sm.checkerboard and sm.jump_median > 0.8 > JUMP_MEDIAN_LIMIT
     assert sm.holes > 100  # zero faces inside the zone, all their neighbours in contact
+
+
+def test_pressure_percentiles_are_area_weighted():
+    """Faces of a strip: 20 small faces at 1 MPa (area 0.45 each, 9 mm^2 in all) and two
+    faces of 0.5 mm^2 at 10 MPa: by area 10 % of the zone is at 10 MPa, so p95 = p99 = 10
+    (counting faces, 2 of 22, p95 would be 1)."""
+    x = np.r_[0.45 * np.arange(21), 10.0]
+    pts = np.c_[np.repeat(x, 2), np.tile([0.0, 1.0], x.size), np.zeros(2 * x.size)]
+    v = 2 * np.arange(x.size - 1)
+    faces = np.concatenate([np.c_[v, v + 2, v + 3], np.c_[v, v + 3, v + 1]])
+    s = Surface(pts, faces)
+    p = np.where(s.face_centroids[:, 0] > 9.0, 10.0, 1.0)
+    assert (p == 10.0).sum() == 2
+    c = contact_smoothness(s, p)
+    assert c.p95 == pytest.approx(10.0) and c.p99 == pytest.approx(10.0)
+    assert c.mean == pytest.approx(1.9)
+    assert np.percentile(p, 95) == pytest.approx(1.0)  # what counting faces would give
 
 
 def test_spike_is_flagged():

@@ -12,10 +12,12 @@ from _xplt_writer import State, Var, block_tets, write_xplt
 from cargen_fe.febio.febfile import read_feb_info
 from cargen_fe.febio.logfile import parse_logfile, read_declared_logfiles, read_logfile
 from cargen_fe.febio.xplt import read_xplt
+from cargen_fe.meshing.quality import cell_volumes
 from cargen_fe.results.locate import load_results
 from cargen_fe.results.outputs import summarise_results, write_outputs
 from cargen_fe.results.summary import is_cartilage, summarise, von_mises
 from cargen_fe.results.tables import format_table, write_summary_csv, write_summary_json
+from cargen_fe.stats import weighted_quantile
 from cargen_fe.topology import boundary_faces, face_neighbours
 
 
@@ -43,15 +45,21 @@ def test_von_mises_known_values():
 
 def test_summary_matches_logfile(summary, folder):
     log = read_logfile(folder / "model_small_stress.txt")
+    plot = read_xplt(folder / "model_small.xplt")
+    dom = next(d for d in plot.mesh.domains if d.name == "femur_cart")
+    vol = dict(zip(dom.element_ids.tolist(),
+                   np.abs(cell_volumes(plot.mesh.nodes, dom.cells, dom.cell_type)),
+                   strict=True))
     assert len(summary.states) == 11
     for st in summary.states:
         ids, eff = log.column("effective stress", st.index)
+        w = np.array([vol[int(i)] for i in ids])
         d = st.domain("femur_cart")
         assert d.cartilage and d.n_elements == 108
         assert d.vm_max == pytest.approx(eff.max(), rel=1e-6, abs=1e-12)
-        assert d.vm_mean == pytest.approx(eff.mean(), rel=1e-6, abs=1e-12)
-        assert d.vm_p99 == pytest.approx(np.percentile(eff, 99), rel=1e-6, abs=1e-12)
-        assert d.vm_p95 == pytest.approx(np.percentile(eff, 95), rel=1e-6, abs=1e-12)
+        assert d.vm_mean == pytest.approx(np.sum(eff * w) / w.sum(), rel=1e-6, abs=1e-12)
+        assert d.vm_p99 == pytest.approx(weighted_quantile(eff, w, 0.99), rel=1e-6, abs=1e-12)
+        assert d.vm_p95 == pytest.approx(weighted_quantile(eff, w, 0.95), rel=1e-6, abs=1e-12)
         if eff.max() > 0:
             assert eff[list(ids).index(d.max_element_id)] == pytest.approx(eff.max(), rel=1e-6)
     fin = summary.final.domain("femur_cart")
@@ -109,6 +117,30 @@ def _field_plot(tmp_path, spike: bool):
                       [("femur_cart", "tet4", 1, np.arange(1, len(tets) + 1), tets)],
                       [Var("stress", "domain", 6)], [State(1.0, {"stress": {0: stress}})])
     return read_xplt(path)
+
+
+def test_von_mises_statistics_are_volume_weighted(tmp_path):
+    """A cold region of many small elements does not hide a hot region of few big ones.
+
+    A bar of 21 columns of 6 equal tets: 20 columns 0.45 mm wide at 1 MPa (volume 9 mm^3,
+    120 tets) and one 1 mm wide at 10 MPa (volume 1 mm^3, 6 tets). By volume 10 % of the bar
+    is at 10 MPa, so its 95th and 99th percentiles are 10 and its mean 1.9 MPa; counting
+    elements the hot column is 4.8 % and the 95th percentile would be 1 MPa.
+    """
+    pts, tets = block_tets(21, 1, 1, h=1.0)
+    i = np.rint(pts[:, 0]).astype(int)
+    pts[:, 0] = np.where(i <= 20, 0.45 * i, 10.0)
+    hot = pts[tets].mean(axis=1)[:, 0] > 9.0
+    assert hot.sum() == 6
+    stress = np.zeros((len(tets), 6))
+    stress[:, 0] = np.where(hot, 10.0, 1.0)
+    path = write_xplt(tmp_path / "bar.xplt", pts,
+                      [("femur_cart", "tet4", 1, np.arange(1, len(tets) + 1), tets)],
+                      [Var("stress", "domain", 6)], [State(1.0, {"stress": {0: stress}})])
+    d = summarise(read_xplt(path)).final.domain("femur_cart")
+    assert d.vm_p95 == pytest.approx(10.0) and d.vm_p99 == pytest.approx(10.0)
+    assert d.vm_mean == pytest.approx(1.9)
+    assert np.percentile(stress[:, 0], 95) == pytest.approx(1.0)  # what counting would give
 
 
 def test_spurious_peak_is_flagged(tmp_path):

@@ -24,20 +24,13 @@ from scipy.ndimage import gaussian_filter1d
 from ..errors import CartilageError, InputError
 from ..geometry.distance import SurfaceDistance, within_reach
 from ..records import Record
+from ..stats import weighted_quantile
 from ..surface import Surface
 
 __all__ = ["FacingGaps", "JointSpace", "facing_gaps", "estimate_joint_space",
-           "check_joint_space", "rest_position", "weighted_quantile"]
+           "check_joint_space", "rest_position"]
 
 log = logging.getLogger(__name__)
-
-
-def weighted_quantile(x: np.ndarray, w: np.ndarray, q: float | np.ndarray) -> np.ndarray:
-    """Quantiles of ``x`` (k,) with weights ``w`` (k,) (midpoint rule)."""
-    o = np.argsort(x)
-    cw = np.cumsum(w[o])
-    cw = (cw - 0.5 * w[o]) / cw[-1]
-    return np.interp(q, cw, x[o])
 
 
 @dataclass(frozen=True, eq=False)

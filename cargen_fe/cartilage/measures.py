@@ -10,6 +10,7 @@ import numpy as np
 from ..geometry.distance import SurfaceDistance
 from ..geometry.regions import rim_distance
 from ..records import Record
+from ..stats import weighted_quantile
 from .model import Cartilage
 
 __all__ = ["CartilageMeasures", "cartilage_measures", "contact_area", "format_table",
@@ -63,13 +64,6 @@ def _loops(c: Cartilage) -> int:
     return len(np.unique(lab[np.unique(e)]))
 
 
-def _weighted_percentiles(x: np.ndarray, w: np.ndarray, q: tuple[int, ...]) -> list[float]:
-    o = np.argsort(x)
-    cw = np.cumsum(w[o])
-    cw = (cw - 0.5 * w[o]) / cw[-1]
-    return [float(v) for v in np.interp(np.asarray(q) / 100.0, cw, x[o])]
-
-
 def cartilage_measures(c: Cartilage, *, rim_band: float = 3.0,
                        to_bone: SurfaceDistance | None = None) -> CartilageMeasures:
     """Coverage area, thickness and volume of one cartilage.
@@ -89,7 +83,7 @@ def cartilage_measures(c: Cartilage, *, rim_band: float = 3.0,
     inner = rim_distance(c.bone, mask, c.vertices, rim_band) >= rim_band
     a_in = float(va[inner].sum())
     thin = float(va[inner & (c.thickness < THIN_THICKNESS)].sum() / a_in) if a_in > 0 else 0.0
-    pct = _weighted_percentiles(c.thickness, va, PERCENTILES)
+    pct = [float(v) for v in weighted_quantile(c.thickness, va, np.asarray(PERCENTILES) / 100.0)]
     top = float(to_bone(c.top_points)[0].mean()) if to_bone is not None else float("nan")
     return CartilageMeasures(
         name=c.name,

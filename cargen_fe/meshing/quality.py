@@ -58,6 +58,7 @@ __all__ = [
     "METRICS",
     "cell_metrics",
     "cell_centroids",
+    "cell_volumes",
     "failing_cells",
     "QualityThresholds",
     "MetricSummary",
@@ -206,6 +207,31 @@ def cell_centroids(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.asarray(points, dtype=np.float64)[np.asarray(cells, dtype=np.int64)].mean(axis=1)
 
 
+def _cell_coordinates(points: np.ndarray, cells: np.ndarray, cell_type: str) -> np.ndarray:
+    """(k, c, 3) float64 node coordinates of each cell, after checking the cell type."""
+    if cell_type not in SUPPORTED_CELL_TYPES:
+        raise ValueError(f"unknown cell type {cell_type!r}; expected one of "
+                         f"{list(SUPPORTED_CELL_TYPES)}")
+    cl = np.asarray(cells, dtype=np.int64)
+    if cl.ndim != 2 or cl.shape[1] != CELL_NODES[cell_type]:
+        raise ValueError(f"{cell_type} cells must have shape (k, {CELL_NODES[cell_type]}), "
+                         f"got {cl.shape}")
+    return np.asarray(points, dtype=np.float64)[cl]
+
+
+def _volumes(x: np.ndarray, cell_type: str) -> np.ndarray:
+    if cell_type == "tet4":
+        return _tet_parts(x[:, 0], x[:, 1], x[:, 2], x[:, 3])[0]
+    return _gauss_volume(x, cell_type)
+
+
+def cell_volumes(points: np.ndarray, cells: np.ndarray, cell_type: str) -> np.ndarray:
+    """(k,) float64 signed volume of every cell (positive for FEBio's node order); the
+    arguments are those of :func:`cell_metrics` (whose ``"volume"`` this is)."""
+    x = _cell_coordinates(points, cells, cell_type)
+    return _volumes(x, cell_type) if len(x) else np.zeros(0)
+
+
 def cell_metrics(points: np.ndarray, cells: np.ndarray, cell_type: str) -> dict[str, np.ndarray]:
     """Quality metrics of every cell (see the module docstring for the definitions).
 
@@ -221,18 +247,10 @@ def cell_metrics(points: np.ndarray, cells: np.ndarray, cell_type: str) -> dict[
     dict of str to (k,) float
         Keys :data:`METRICS`.
     """
-    if cell_type not in SUPPORTED_CELL_TYPES:
-        raise ValueError(f"unknown cell type {cell_type!r}; expected one of "
-                         f"{list(SUPPORTED_CELL_TYPES)}")
-    pts = np.asarray(points, dtype=np.float64)
-    cl = np.asarray(cells, dtype=np.int64)
-    if cl.ndim != 2 or cl.shape[1] != CELL_NODES[cell_type]:
-        raise ValueError(f"{cell_type} cells must have shape (k, {CELL_NODES[cell_type]}), "
-                         f"got {cl.shape}")
-    k = len(cl)
+    x = _cell_coordinates(points, cells, cell_type)  # (k, c, 3)
+    k = len(x)
     if k == 0:
         return {m: np.zeros(0) for m in METRICS}
-    x = pts[cl]  # (k, c, 3)
     # scaled Jacobian at the corners
     sj = None
     for c in cell_corners(cell_type):
@@ -250,11 +268,10 @@ def cell_metrics(points: np.ndarray, cells: np.ndarray, cell_type: str) -> dict[
     with np.errstate(divide="ignore"):
         edge_ratio = np.where(lmin > 0, lmax / np.where(lmin > 0, lmin, 1.0), np.inf)
     dih = _dihedrals(x, cell_type)
+    vol = _volumes(x, cell_type)
     if cell_type == "tet4":
-        vol, _, _, _ = _tet_parts(x[:, 0], x[:, 1], x[:, 2], x[:, 3])
         rr, ar = _tet_radius_aspect(x[:, 0], x[:, 1], x[:, 2], x[:, 3])
     else:
-        vol = _gauss_volume(x, cell_type)
         rr, ar = _corner_tet_worst(x, cell_type)
         rr0, ar0 = _corner_tet_reference(cell_type)
         rr = rr / rr0

@@ -5,10 +5,10 @@ gives a peak and a contact area that depend on which face an integration point f
 :func:`contact_smoothness` measures it on one surface: over the pairs of edge-adjacent faces
 of which at least one is in contact (pressure > 0), the jump ``|p_a - p_b|`` relative to
 the area-weighted mean pressure in contact (median and 95th percentile), the peak over the
-99th percentile of the faces in contact, and the faces at zero pressure all of whose edge
-neighbours are in contact (holes in the zone). A smooth map of a mesh resolving the load has
-a median jump of a few percent, from the pressure gradient alone; the checkerboard of
-single-face augmented Lagrangian contact gives 30-50 % (see the README).
+area-weighted 99th percentile of the faces in contact, and the faces at zero pressure all
+of whose edge neighbours are in contact (holes in the zone). A smooth map of a mesh
+resolving the load has a median jump of a few percent, from the pressure gradient alone;
+the checkerboard of single-face augmented Lagrangian contact gives 30-50 % (see the README).
 
 :func:`nodal_pressure` gives the area-weighted mean of the faces around each node, the map
 drawn as a continuous field next to the per-face map.
@@ -32,6 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..records import Record
+from ..stats import weighted_quantile
 from ..surface import Surface
 
 __all__ = ["JUMP_MEDIAN_LIMIT", "PEAK_P99_LIMIT", "ContactSmoothness", "contact_smoothness",
@@ -54,7 +55,7 @@ class ContactSmoothness(Record):
     mean : float
         Area-weighted mean pressure over the faces in contact.
     p95, p99, peak : float
-        Percentiles and maximum over the faces in contact.
+        Percentiles (weighted by face area) and maximum over the faces in contact.
     peak_ratio : float or None
         ``peak / p99``.
     jump_median, jump_p95 : float or None
@@ -111,7 +112,10 @@ def contact_smoothness(surface: Surface, pressure: np.ndarray) -> ContactSmoothn
     area = surface.face_areas
     w = area[on]
     mean = float(np.sum(p[on] * w) / np.sum(w)) if w.sum() > 0 else float(p[on].mean())
-    p95, p99 = (float(v) for v in np.percentile(p[on], [95.0, 99.0]))
+    if w.sum() > 0:
+        p95, p99 = (float(v) for v in weighted_quantile(p[on], w, [0.95, 0.99]))
+    else:
+        p95, p99 = (float(v) for v in np.percentile(p[on], [95.0, 99.0]))
     peak = float(p.max())
     pairs = _edge_pairs(surface)
     pa, pb = p[pairs[:, 0]], p[pairs[:, 1]]

@@ -4,7 +4,13 @@ Per state and per domain: von Mises stress from the plot file's Cauchy stress (s
 xx, yy, zz, xy, yz, xz) -- max, 99th and 95th percentile, mean, and where the max sits
 (element id and centroid) -- plus a smoothness figure that flags spurious peaks: the ratio
 max / 99th percentile and the largest jump between face-neighbouring elements. Per surface
-with contact data: max and mean contact pressure and the contact area. Reaction forces on
+with contact data: max, mean and 95th-percentile contact pressure and the contact area.
+
+The percentiles and means are weighted: von Mises by element volume (undeformed), contact
+pressure by face area (deformed, over the faces in contact), so they are statistics of the
+field over the cartilage's volume and the contact zone's area and do not move with the
+element sizes (a graded mesh, finer in one region, would otherwise count that region more;
+see :mod:`cargen_fe.stats`). Reaction forces on
 held node sets from logfile node data ``Rx;Ry;Rz`` (or the plot's ``reaction forces``).
 
 Domains whose name contains ``cart`` are cartilage; surfaces of sliding (not tied) contacts
@@ -31,6 +37,8 @@ import numpy as np
 
 from ..febio.logfile import LogData
 from ..febio.xplt import PlotDomain, PlotFile, PlotSurface, named
+from ..meshing.quality import cell_volumes
+from ..stats import weighted_quantile
 from ..surface import Surface
 from ..topology import face_neighbours
 from .contact import JUMP_MEDIAN_LIMIT, PEAK_P99_LIMIT, ContactSmoothness, contact_smoothness
@@ -119,7 +127,8 @@ def _r(x: float | None, digits: int = 7) -> float | None:
 class DomainStats:
     """Von Mises statistics of one domain at one state (MPa, mm).
 
-    ``peak_ratio`` is max / 99th percentile; ``max_jump`` the largest difference between
+    ``vm_p99``, ``vm_p95`` and ``vm_mean`` are weighted by element volume (the undeformed
+    one); ``peak_ratio`` is max / 99th percentile; ``max_jump`` the largest difference between
     face-neighbouring elements and ``jump_ratio`` that over the 99th percentile;
     ``spurious_peak`` is set when either ratio exceeds its limit.
     """
@@ -162,8 +171,8 @@ class DomainStats:
 class SurfaceStats:
     """Contact on one surface at one state (MPa, mm^2).
 
-    ``pressure_mean`` is area-weighted over the faces in contact (pressure > 0) and
-    ``pressure_p95`` the 95th percentile of those faces' pressures.
+    ``pressure_mean`` and ``pressure_p95`` (the 95th percentile) are area-weighted over the
+    faces in contact (pressure > 0; deformed face areas).
     ``contact_area_source`` is ``"plot"`` (FEBio's ``contact area``) or ``"faces"`` (sum of
     deformed areas of faces with positive pressure). ``smoothness`` (triangle surfaces in
     contact) holds the neighbour jumps, the percentiles and the peak ratio of the face map
@@ -308,6 +317,12 @@ class _DomainGeometry:
         self.dom = dom
         self.centroids = element_centroids(nodes, dom.cells)
         try:
+            self.volumes = np.abs(cell_volumes(nodes, dom.cells, dom.cell_type))
+        except ValueError:  # a cell type without a volume formula: equal weights
+            self.volumes = np.ones(dom.n_elements)
+        if not self.volumes.sum() > 0:
+            self.volumes = np.ones(dom.n_elements)
+        try:
             self.pairs = face_neighbours(dom.cells, dom.cell_type)
         except ValueError:
             self.pairs = np.zeros((0, 2), dtype=np.int64)
@@ -325,7 +340,7 @@ def _domain_stats(geo: _DomainGeometry, stress: np.ndarray, disp: np.ndarray | N
     vm = von_mises(stress)
     i = int(np.argmax(vm))
     vmax = float(vm[i])
-    p99, p95 = (float(v) for v in np.percentile(vm, [99.0, 95.0]))
+    p99, p95 = (float(v) for v in weighted_quantile(vm, geo.volumes, [0.99, 0.95]))
     peak_ratio = vmax / p99 if p99 > 0 else None
     jump = jump_pair = jump_ratio = None
     if len(geo.pairs):
@@ -344,7 +359,8 @@ def _domain_stats(geo: _DomainGeometry, stress: np.ndarray, disp: np.ndarray | N
                     or (jump_ratio is not None and jump_ratio > jump_limit))
     return DomainStats(
         domain=dom.name, cartilage=is_cartilage(dom.name), n_elements=dom.n_elements,
-        vm_max=vmax, vm_p99=p99, vm_p95=p95, vm_mean=float(vm.mean()),
+        vm_max=vmax, vm_p99=p99, vm_p95=p95,
+        vm_mean=float(np.sum(vm * geo.volumes) / np.sum(geo.volumes)),
         max_element_id=int(dom.element_ids[i]),
         max_position=tuple(float(v) for v in geo.centroids[i]),  # type: ignore[arg-type]
         max_position_deformed=pos_def,  # type: ignore[arg-type]
@@ -374,7 +390,8 @@ def _surface_stats(surf: PlotSurface, pressure: np.ndarray | None, area_var: np.
                 w = fa[on]
                 pmean = float(np.sum(p[on] * w) / np.sum(w)) if w.sum() > 0 else float(
                     p[on].mean())
-                p95 = float(np.percentile(p[on], 95.0))
+                p95 = (float(weighted_quantile(p[on], w, 0.95)) if w.sum() > 0
+                       else float(np.percentile(p[on], 95.0)))
                 if area_var is None:
                     area, src = float(fa[on].sum()), "faces"
                 if np.all(surf.nodes_per_face == 3):
