@@ -10,8 +10,8 @@
 			<opt_iter>$opt_iter</opt_iter>
 			<dtmin>$dtmin</dtmin>
 			<dtmax>$dtmax</dtmax>
-			<aggressiveness>0</aggressiveness>
-			<cutback>0.5</cutback>
+			<aggressiveness>$aggressiveness</aggressiveness>
+			<cutback>$cutback</cutback>
 		</time_stepper>
 		<solver type="solid">
 			<symmetric_stiffness>$symmetric_stiffness</symmetric_stiffness>

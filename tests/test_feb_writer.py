@@ -514,3 +514,13 @@ def test_cli_feb_rigid_bones(tmp_path, monkeypatch, capsys):
         == {"rigid body", "neo-Hookean"}
     scen = (tmp_path / "m.scenario.toml").read_text()
     assert 'bones = "rigid"' in scen and 'control = "force"' in scen and "force = 250.0" in scen
+
+
+def test_time_stepper_retry_rule_is_written(tmp_path):
+    s = override(Scenario(), {"control.aggressiveness": 1, "control.cutback": 0.25})
+    out = write_feb(blocks_parts(), s, tmp_path / "m.feb").path
+    ts = _parse(out).getroot().find("Control/time_stepper")
+    assert ts.findtext("aggressiveness") == "1" and ts.findtext("cutback") == "0.25"
+    assert validate_feb(out) == []
+    default = _parse(write_feb(blocks_parts(), None, tmp_path / "d.feb").path).getroot()
+    assert default.find("Control/time_stepper").findtext("aggressiveness") == "0"

@@ -72,6 +72,8 @@ def test_partial_file_keeps_other_defaults(tmp_path):
     ("[tied]\ntype = 'tied-node-on-facet'\n", "must be one of"),
     ("[control]\ntime_steps = 2.5\n", "integer"),
     ("[control]\ndtmin = 0.5\ndtmax = 0.1\n", "dtmin"),
+    ("[control]\naggressiveness = 2\n", "aggressiveness"),
+    ("[control]\ncutback = 1.0\n", "cutback"),
     ("[sliding]\ntwo_pass = 1\n", "true or false"),
     ("[load\n", "not valid TOML"),
 ])

@@ -16,7 +16,8 @@ TOML layout (every table and key optional; unknown keys are an error)::
     [sliding]     type, laugon, penalty, auto_penalty, tolerance, augment_from, smooth_aug,
                   gaptol, search_tolerance, search_radius, two_pass, primary, minaug, maxaug
     [load]        control, displacement, force, seat, direction
-    [control]     time_steps, dtmin, dtmax, max_retries, opt_iter, plot_level
+    [control]     time_steps, dtmin, dtmax, max_retries, opt_iter, aggressiveness, cutback,
+                  plot_level
     [solver]      symmetric_stiffness, qn_method, max_ups, max_refs, dtol, etol, rtol, lstol,
                   min_residual, diverge_reform, reform_each_time_step
     [output]      plot_compression
@@ -360,6 +361,9 @@ class Control:
     the shared hip's first step converged without the cutbacks the smaller first step
     needed. ``dtmin`` 1e-4 lets the stepper cut back many times on a hard step,
     ``max_retries`` 10 and ``opt_iter`` 15 (the iteration count the stepper aims at).
+    ``aggressiveness`` and ``cutback`` are FEBio's retry rule: 0 shortens a failed step by
+    1 / (max_retries + 1) of its first size each retry (0.1, 0.091, 0.082, ...), 1
+    multiplies it by ``cutback``.
     """
 
     time_steps: int = 10
@@ -367,6 +371,8 @@ class Control:
     dtmax: float = 0.1
     max_retries: int = 10
     opt_iter: int = 15
+    aggressiveness: int = 0
+    cutback: float = 0.5
     plot_level: str = "PLOT_MAJOR_ITRS"
 
     def __post_init__(self) -> None:
@@ -384,6 +390,13 @@ class Control:
             v = getattr(self, key)
             if not (isinstance(v, int) and v >= 0):
                 raise InputError(f"scenario [control] {key} = {v!r}: need an integer >= 0")
+        if self.aggressiveness not in (0, 1):
+            raise InputError(f"scenario [control] aggressiveness = {self.aggressiveness!r}: "
+                             "need 0 (retry with dt - dt0 / (max_retries + 1)) or 1 (dt x "
+                             "cutback)")
+        if not (isinstance(self.cutback, (int, float)) and 0.0 < self.cutback < 1.0):
+            raise InputError(f"scenario [control] cutback = {self.cutback!r}: need a factor "
+                             "in (0, 1)")
         _check_choice("control", "plot_level", self.plot_level, PLOT_LEVELS)
 
     @property

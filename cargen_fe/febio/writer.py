@@ -333,6 +333,7 @@ def _control(s: Scenario, *, time_steps: int | None = None, step_size: float | N
         step_size=s.control.step_size if step_size is None else step_size,
         plot_level=s.control.plot_level, max_retries=s.control.max_retries,
         opt_iter=s.control.opt_iter, dtmin=min(s.control.dtmin, dtmax), dtmax=dtmax,
+        aggressiveness=s.control.aggressiveness, cutback=s.control.cutback,
         symmetric_stiffness=sv.symmetric_stiffness, max_refs=sv.max_refs,
         diverge_reform=sv.diverge_reform, reform_each_time_step=sv.reform_each_time_step,
         dtol=sv.dtol, etol=sv.etol, rtol=sv.rtol, lstol=sv.lstol, min_residual=sv.min_residual,
