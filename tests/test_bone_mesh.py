@@ -168,6 +168,19 @@ def test_tetgen_writes_nothing_in_the_cwd(tmp_path, monkeypatch, femur):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_tetgen_max_volume_caps_the_tets():
+    from cargen_fe.meshing.quality import cell_volumes
+    from cargen_fe.meshing.tetgen_backend import TetgenOptions, tetrahedralize
+
+    s = icosphere(10.0, 2, name="ball")
+    _, free = tetrahedralize(s, timeout=60)
+    nodes, tets = tetrahedralize(s, options=TetgenOptions(max_volume=5.0), timeout=60)
+    vol = cell_volumes(nodes, tets, "tet4")
+    # TetGen keeps the surface (-Y): a few tets on it stay a little above the limit
+    assert np.mean(vol <= 5.0) > 0.99 and vol.max() < 7.5 and len(tets) > 2 * len(free)
+    assert vol.sum() == pytest.approx(cell_volumes(*tetrahedralize(s, timeout=60), "tet4").sum())
+
+
 def test_improve_tets_removes_a_planted_sliver():
 
     from cargen_fe.meshing.tetgen_backend import tetrahedralize

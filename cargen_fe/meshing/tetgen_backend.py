@@ -96,8 +96,8 @@ def _run_tetgen(points: np.ndarray, faces: np.ndarray, opts: dict) -> tuple[np.n
               minratio=opts["min_ratio"], mindihedral=opts["min_dihedral"],
               optmaxdihedral=opts["opt_max_dihedral"], steinerleft=opts["steiner_left"],
               quiet=False, verbose=0)
-    if opts["max_volume"]:
-        kw["maxvolume"] = opts["max_volume"]
+    if opts["max_volume"]:  # switch a: the wrapper ignores maxvolume without fixedvolume
+        kw.update(fixedvolume=True, maxvolume=opts["max_volume"])
     out = tg.tetrahedralize(**kw)
     return as_mesh(out[0], out[1])
 
