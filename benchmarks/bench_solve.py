@@ -9,8 +9,9 @@ shared real hip. Each solves the default model (deformable bones), then the same
 rigid bones pushed by the deformable model's reaction force (``--bones rigid --load-force
 F``), and prints per model: elements, equations, solve time, steps, reformations, and the
 quantities the README compares (reaction force, peak / 95th-percentile contact pressure,
-contact area, 95th-percentile cartilage von Mises) plus the smoothness of the pressure map
-(median neighbour jump / mean pressure, peak / 99th percentile). Flags after ``--`` go to
+contact area, 95th-percentile von Mises over both cartilages by volume) plus the
+smoothness of the pressure map (median neighbour jump / mean pressure, peak / 99th
+percentile). Flags after ``--`` go to
 every ``cargen-fe run`` (e.g. another bone mesh). Needs FEBio (``FEBIO_PATH``); set
 ``OMP_NUM_THREADS`` as for any solve.
 Targets (issue 13): the phantom's whole demo <= 2 min; the hip's solve <= 10 min; smooth
@@ -33,7 +34,9 @@ HIP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "cargen-h
 def _quantities(out: Path) -> dict:
     """The compared quantities of a solved ``run`` folder."""
     from cargen_fe.febio.xplt import read_xplt
+    from cargen_fe.meshing.quality import cell_volumes
     from cargen_fe.results.summary import is_cartilage, von_mises
+    from cargen_fe.stats import weighted_quantile
 
     summ = json.loads((out / "4_solve" / "model_summary.json").read_text())
     fin = summ["final"] or {}
@@ -42,8 +45,10 @@ def _quantities(out: Path) -> dict:
                  and (s["contact_pressure"]["max"] or 0) > 0), None)
     femur = [r for r in fin.get("reactions", []) if r["node_set"].startswith("femur_bone")]
     plot = read_xplt(out / "4_solve" / "model.xplt", states=[-1])
-    vm = np.concatenate([von_mises(plot.element_data("stress", d.name, -1))
-                         for d in plot.mesh.domains if is_cartilage(d.name)])
+    cart = [d for d in plot.mesh.domains if is_cartilage(d.name)]
+    vm = np.concatenate([von_mises(plot.element_data("stress", d.name, -1)) for d in cart])
+    vol = np.concatenate([np.abs(cell_volumes(plot.mesh.nodes, d.cells, d.cell_type))
+                          for d in cart])
     sm = (surf or {}).get("smoothness") or {}
     return {
         "status": summ["status"], "elements": sum(d.n_elements for d in plot.mesh.domains),
@@ -53,7 +58,7 @@ def _quantities(out: Path) -> dict:
         "p_max": surf["contact_pressure"]["max"] if surf else None,
         "p95": surf["contact_pressure"]["p95"] if surf else None,
         "area": surf["contact_area"]["value"] if surf else None,
-        "vm_p95": float(np.percentile(vm, 95)),
+        "vm_p95": float(weighted_quantile(vm, vol, 0.95)),  # both cartilages, by volume
         "jump": sm.get("jump_median"), "peak_p99": sm.get("peak_ratio"),
     }
 
