@@ -39,7 +39,7 @@ def _clean(s) -> None:
 @pytest.fixture(scope="module")
 def adapted():
     ph = phantom(2.0)
-    b = adapt_bones(ph.femur, ph.pelvis, BoneMeshParams(joint_size=1.5))
+    b = adapt_bones(ph.femur, ph.pelvis, BoneMeshParams(joint_size=1.5, far_size=6.0))
     assert b.sacrum is None and set(b.reports) == {"femur", "pelvis"}
     return ph, b.femur, b.pelvis, b.reports
 

@@ -517,10 +517,10 @@ def test_cli_feb_rigid_bones(tmp_path, monkeypatch, capsys):
 
 
 def test_time_stepper_retry_rule_is_written(tmp_path):
-    s = override(Scenario(), {"control.aggressiveness": 1, "control.cutback": 0.25})
+    s = override(Scenario(), {"control.aggressiveness": 0, "control.cutback": 0.25})
     out = write_feb(blocks_parts(), s, tmp_path / "m.feb").path
     ts = _parse(out).getroot().find("Control/time_stepper")
-    assert ts.findtext("aggressiveness") == "1" and ts.findtext("cutback") == "0.25"
+    assert ts.findtext("aggressiveness") == "0" and ts.findtext("cutback") == "0.25"
     assert validate_feb(out) == []
     default = _parse(write_feb(blocks_parts(), None, tmp_path / "d.feb").path).getroot()
-    assert default.find("Control/time_stepper").findtext("aggressiveness") == "0"
+    assert default.find("Control/time_stepper").findtext("aggressiveness") == "1"

@@ -5,7 +5,7 @@ length; the SHA-256 of the written model must match the record in ``golden/``. W
 ``bone_mesh.mode = "full"`` (the bones as segmented) the record guards the full-resolution
 path (its meshes are those reviewed before issue 13; the scenario's contact and solver
 settings changed with issue 13); the graded record (the default since issue 13, joint size
-5 mm to stay small) guards the bone adaptation. A change that alters a
+5 mm and far size 6 mm to stay small) guards the bone adaptation. A change that alters a
 model on purpose regenerates the records with ``CARGEN_REGEN_GOLDEN=1 pytest
 tests/test_golden_model.py`` and says why in its commit.
 """
@@ -28,7 +28,8 @@ from cargen_fe.stages import CartilageOptions
 
 GOLDEN = Path(__file__).parent / "golden"
 MODES = {"full": ("phantom5_feb.json", {"bone_mesh.mode": "full"}),
-         "graded": ("phantom5_graded_feb.json", {"bone_mesh.joint_size": 5.0})}
+         "graded": ("phantom5_graded_feb.json", {"bone_mesh.joint_size": 5.0,
+                                                 "bone_mesh.far_size": 6.0})}
 
 
 @pytest.mark.parametrize("mode", sorted(MODES))

@@ -315,7 +315,10 @@ class BoneMeshParams(_Section):
         Edge length (mm) in the joint: the bone within ``joint_distance`` of the closest
         approach of the two bones. The cartilage's wedges follow these triangles.
     far_size : float
-        Largest edge length (mm), far from the joint.
+        Largest edge length (mm), far from the joint. 3 mm: with 6 mm the coarse linear tets
+        of the far field (pelvis between the acetabulum and the driven iliac crest) made the
+        shared hip's bones too stiff, and its reaction force 8.8 % above the full-resolution
+        model's; with 3 mm it is within 3-4 % (docs/bone_meshing.md, convergence study).
     joint_distance : float
         The joint reaches this far (mm) beyond the bones' closest approach: the bone whose
         distance to the other bone is at most (minimum distance + ``joint_distance``).
@@ -334,7 +337,7 @@ class BoneMeshParams(_Section):
     mode: str = "graded"
     # the size field (mm)
     joint_size: float = 1.2
-    far_size: float = 6.0
+    far_size: float = 3.0
     joint_distance: float = 3.5
     growth: float = 0.2
     # faithfulness to the segmented bone (mm)
@@ -344,7 +347,8 @@ class BoneMeshParams(_Section):
         super().__post_init__()
         if self.far_size < self.joint_size:
             raise InputError(f"parameter {self.SECTION}.far_size ({self.far_size}) must be at "
-                             f"least joint_size ({self.joint_size})")
+                             f"least joint_size ({self.joint_size}); set both (e.g. --set "
+                             f"{self.SECTION}.far_size={max(6.0, self.joint_size):g})")
 
 
 @dataclass(frozen=True)

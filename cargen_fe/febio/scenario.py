@@ -362,8 +362,10 @@ class Control:
     needed. ``dtmin`` 1e-4 lets the stepper cut back many times on a hard step,
     ``max_retries`` 10 and ``opt_iter`` 15 (the iteration count the stepper aims at).
     ``aggressiveness`` and ``cutback`` are FEBio's retry rule: 0 shortens a failed step by
-    1 / (max_retries + 1) of its first size each retry (0.1, 0.091, 0.082, ...), 1
-    multiplies it by ``cutback``.
+    1 / (max_retries + 1) of its first size each retry (0.1, 0.091, 0.082, ...), 1 (default)
+    multiplies it by ``cutback`` (0.1, 0.05, 0.025): the shared hip's first step, where the
+    cartilages come into contact, converged at 0.025-0.027 after 2 retries instead of 8
+    (solve 365 s instead of 686 s at far size 3; answer within 1.4 %).
     """
 
     time_steps: int = 10
@@ -371,7 +373,7 @@ class Control:
     dtmax: float = 0.1
     max_retries: int = 10
     opt_iter: int = 15
-    aggressiveness: int = 0
+    aggressiveness: int = 1
     cutback: float = 0.5
     plot_level: str = "PLOT_MAJOR_ITRS"
 
