@@ -53,6 +53,7 @@ from .cartilage.gap_store import read_gap_dir, write_gap_dir
 from .cartilage.generate import HipCartilage, generate_hip_cartilage
 from .cartilage.params import BoneMeshParams, HipParams
 from .cartilage.store import read_cartilage_dir, write_cartilage_dir
+from .cleaning import CleanReport
 from .errors import CargenError, InputError, QualityError, ValidationError
 from .febio.gap_writer import write_gap_feb
 from .febio.presolve import presolve_checks
@@ -163,18 +164,13 @@ def bones_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str],
     opt = options or BonesOptions()
     say = progress or _quiet
     femur, pelvis, outdir = Path(femur), Path(pelvis), Path(outdir)
-    (fem, rep_f), (pel, rep_p), t_read = _read_bones(femur, pelvis, opt.units, say)
-    say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s)")
+    read = _read_hip_bones(femur, pelvis, sacrum, opt.units, say)
+    fem, pel, sac = read.femur, read.pelvis, read.sacrum
+    t_read = read.seconds
     inputs = {"femur": str(femur), "pelvis": str(pelvis)}
-    cleaning = {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()}
-    sac = None
     if sacrum is not None:
-        say(f"reading {sacrum} ...")
-        t0 = time.perf_counter()
-        sac, rep_s = read_surface(sacrum, opt.units)
-        t_read += time.perf_counter() - t0
         inputs["sacrum"] = str(sacrum)
-        cleaning["sacrum"] = rep_s.to_dict()
+    cleaning = {k: rep.to_dict() for k, rep in read.reports.items()}
     bm = opt.params
     adapted: dict[str, Any] = {"mode": bm.mode}
     ab = AdaptedBones(fem, pel, sac, {})
@@ -236,6 +232,36 @@ def _read_bones(a: Path, b: Path, units: str, say: Progress,
     return ra, rb, time.perf_counter() - t0
 
 
+@dataclass(frozen=True, eq=False)
+class _HipBones:
+    """The cleaned bones of a hip as read (``reports``: the cleaning reports by bone)."""
+
+    femur: Surface
+    pelvis: Surface
+    sacrum: Surface | None
+    reports: dict[str, CleanReport]
+    seconds: float
+
+
+def _read_hip_bones(femur: Path, pelvis: Path, sacrum: str | os.PathLike[str] | None,
+                    units: str, say: Progress, names: dict[str, str] | None = None
+                    ) -> _HipBones:
+    """Read and clean the femur, the pelvis and, when given, the sacrum (``names``: labels
+    of the bones in messages, default the file names)."""
+    label = names or {}
+    (fem, rep_f), (pel, rep_p), seconds = _read_bones(
+        femur, pelvis, units, say, (label.get("femur"), label.get("pelvis")))
+    say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({seconds:.2f} s)")
+    reports = {"femur": rep_f, "pelvis": rep_p}
+    sac = None
+    if sacrum is not None:
+        say(f"reading {sacrum} ...")
+        t0 = time.perf_counter()
+        sac, reports["sacrum"] = read_surface(sacrum, units, name=label.get("sacrum"))
+        seconds += time.perf_counter() - t0
+    return _HipBones(fem, pel, sac, reports, seconds)
+
+
 def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str],
                     outdir: str | os.PathLike[str], options: CartilageOptions | None = None,
                     *, progress: Progress | None = None,
@@ -273,24 +299,16 @@ def cartilage_stage(femur: str | os.PathLike[str], pelvis: str | os.PathLike[str
     """
     opt = options or CartilageOptions()
     say = progress or _quiet
-    label = names or {}
     femur, pelvis, outdir = Path(femur), Path(pelvis), Path(outdir)
-    (fem, rep_f), (pel, rep_p), t_read = _read_bones(
-        femur, pelvis, opt.units, say, (label.get("femur"), label.get("pelvis")))
-    say(f"  femur {fem.n_faces} faces, pelvis {pel.n_faces} faces ({t_read:.2f} s)")
-    sac = rep_s = None
-    if sacrum is not None:
-        sacrum = Path(sacrum)
-        say(f"reading {sacrum} ...")
-        t0 = time.perf_counter()
-        sac, rep_s = read_surface(sacrum, opt.units, name=label.get("sacrum"))
-        t_read += time.perf_counter() - t0
+    read = _read_hip_bones(femur, pelvis, sacrum, opt.units, say, names)
+    pel, sac, rep_s = read.pelvis, read.sacrum, read.reports.get("sacrum")
     say("generating cartilage ...")
-    hip = generate_hip_cartilage(fem, pel, opt.params)
-    hip.timings["read and clean"] = t_read
+    hip = generate_hip_cartilage(read.femur, pel, opt.params)
+    hip.timings["read and clean"] = read.seconds
     written = write_cartilage_dir(outdir, hip, extra={
         "inputs": {"femur": str(femur), "pelvis": str(pelvis)},
-        "cleaning": {"femur": rep_f.to_dict(), "pelvis": rep_p.to_dict()}})
+        "cleaning": {"femur": read.reports["femur"].to_dict(),
+                     "pelvis": read.reports["pelvis"].to_dict()}})
     if opt.picture:
         from .cartilage.picture import cartilage_picture
 
