@@ -96,6 +96,34 @@ def test_reaction_forces_from_logfile(tmp_path, folder):
     assert s.states[0].reactions[0].force[2] == 0.0
 
 
+def test_reaction_listed_once_as_the_supports_force(tmp_path, folder):
+    """A held set's reaction is listed once: from its logfile when there is one, else from
+    the plot file's ``reaction forces`` turned to the logfile's sign (FEBio stores the plot
+    variable as minus the logfile's residual)."""
+    info = read_feb_info(folder / "model_small.feb")
+    assert "femur_distal" in {b.node_set for b in info.boundaries}
+    pts, tets = block_tets(2, 2, 2, h=1.0)
+    base = np.flatnonzero(pts[:, 2] == 0.0)
+    rf = np.zeros((len(pts), 3))
+    rf[base] = (0.0, 0.25, -1.0)
+    path = write_xplt(tmp_path / "r.xplt", pts,
+                      [("femur_bone", "tet4", 1, np.arange(1, len(tets) + 1), tets)],
+                      [Var("reaction forces", "node", 3)],
+                      [State(1.0, {"reaction forces": rf})],
+                      node_sets={"femur_distal": base})
+    plot = read_xplt(path)
+    only_plot = summarise(plot, info=info).final.reactions
+    assert [r.node_set for r in only_plot] == ["femur_distal"]
+    assert only_plot[0].force == pytest.approx((0.0, -0.25 * base.size, 1.0 * base.size))
+    assert only_plot[0].source.startswith("plot")
+    text = "*Step  = 1\n*Time  = 1\n*Data  = Rx;Ry;Rz\n" + "".join(
+        f"{i + 1},0,{-0.25},1\n" for i in base)
+    log = parse_logfile(text, "m_reaction.txt", kind="node", set_name="femur_distal")
+    both = summarise(plot, info=info, logfiles={"m_reaction.txt": log}).final.reactions
+    assert [(r.node_set, r.source) for r in both] == [("femur_distal", "m_reaction.txt")]
+    assert both[0].force == pytest.approx(only_plot[0].force)
+
+
 def test_zero_reaction_is_explained(folder):
     info = read_feb_info(folder / "model_small.feb")
     plot = read_xplt(folder / "model_small.xplt")

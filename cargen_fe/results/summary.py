@@ -431,8 +431,14 @@ def _match_block(log: LogData, t: float, index: int, n_states: int) -> int | Non
 def _reactions(logfiles: Mapping[str, LogData], t: float, index: int, n_states: int,
                plot: PlotFile, state: int, held: Sequence[str],
                materials: Sequence[str] = ()) -> list[ReactionStats]:
-    """Reactions on held node sets (logfile ``Rx;Ry;Rz``, plot ``reaction forces``) and on
-    rigid bodies (``rigid_body_data`` ``Fx;Fy;Fz``, named by their material)."""
+    """Reactions on held node sets and on rigid bodies (``rigid_body_data`` ``Fx;Fy;Fz``,
+    named by their material), each set listed once.
+
+    A reaction is the force of the support on the body (N). A node set's comes from its
+    logfile (``Rx;Ry;Rz``, FEBio's residual at the fixed degrees of freedom), else from the
+    plot file's ``reaction forces``, which FEBio stores with the opposite sign (the nodal
+    loads it sets to minus that residual, ``FESolidSolver2``) and which is turned here.
+    """
     out: list[ReactionStats] = []
     for name, log in logfiles.items():
         rigid = log.kind == "rigid_body" and all(log.has(c) for c in ("Fx", "Fy", "Fz"))
@@ -456,11 +462,12 @@ def _reactions(logfiles: Mapping[str, LogData], t: float, index: int, n_states: 
     var = next((v for v in plot.variables("node") if "reaction force" in v), None)
     if var is not None and var in plot.states[state].node_data:
         rf = np.asarray(plot.states[state].node_data[var], dtype=np.float64)
+        logged = {r.node_set for r in out}
         for ns in dict.fromkeys(held):  # a set held in x, y and z is listed once
             idx = plot.mesh.node_sets.get(ns)
-            if idx is None or rf.shape[1] < 3:
+            if idx is None or rf.shape[1] < 3 or ns in logged:
                 continue
-            f = tuple(float(v) for v in rf[idx, :3].sum(axis=0))
+            f = tuple(-float(v) for v in rf[idx, :3].sum(axis=0))
             out.append(ReactionStats(node_set=ns, source=f"plot:{var}", force=f,  # type: ignore[arg-type]
                                      n_nodes=int(idx.size)))
     return out
