@@ -184,9 +184,14 @@ class Joint:
         own (``cargen-fe gap``).
     description : str
     frames : tuple of (str, str)
-        How the anatomical frames of the head's and the socket's bone are found from their
-        shape (:data:`cargen_fe.loads.joint_load.FRAME_RULES`): the frames the load cases
-        of the joint are given in.
+        How the anatomical frames of the head's and the socket's bone are found, from their
+        shape and from landmarks (:data:`cargen_fe.loads.joint_load.FRAME_RULES`): the
+        frames the load cases of the joint are given in.
+    landmarks : tuple of (str, tuple of str)
+        The landmark labels the joint's frames use, each with its synonyms (normalised:
+        upper case, letters and digits), read by :func:`cargen_fe.loads.landmarks.canonical`.
+    inner_landmarks : tuple of str
+        Those of them that lie inside a bone (a centre), not on its surface.
     """
 
     name: str
@@ -196,6 +201,8 @@ class Joint:
     gap_layers: tuple[GapLayer, ...] = ()
     description: str = ""
     frames: tuple[str, str] = ("long_bone", "hemipelvis")
+    landmarks: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    inner_landmarks: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.head.shape != "head" or self.socket.shape != "socket":
@@ -312,7 +319,16 @@ HIP = Joint(
     head=Side("femur", "femoral", "head", "fixed", "shaft_end", "femur"),
     socket=Side("pelvis", "acetabular", "socket", "loaded", "against_load", "hemipelvis"),
     scenario="hip_stance.toml", gap_layers=(SACROILIAC, PUBIC),
-    description="femoral head in the acetabulum (femur + hemipelvis)")
+    description="femoral head in the acetabulum (femur + hemipelvis)",
+    # the labels of the RWTH hip tools (RWTHmediTEC/HipJointForceModel's OrthoLoad landmark
+    # files) and of the VSD manual landmarks (Fischer et al. 2019/2020), with synonyms:
+    # HJC femoral head centre, P1 femoral mid-line at the neck axis and P2 intercondylar
+    # notch (Bergmann et al. 2016), MPC / LPC posterior condyles, MEC / LEC epicondyles,
+    # ASIS / PSIS anterior / posterior superior iliac spines, PT pubic tubercle
+    landmarks=(("HJC", ("FHC", "HC")), ("P1", ()), ("P2", ("ICN", "NOTCH")), ("MPC", ("PMC",)),
+               ("LPC", ("PLC",)), ("MEC", ("ME", "MEPI")), ("LEC", ("LE", "LEPI")),
+               ("ASIS", ()), ("PSIS", ()), ("PT", ())),
+    inner_landmarks=("HJC", "P1"))
 
 #: The shoulder (glenohumeral joint): the humeral head on the glenoid; the scapula is held
 #: far from the glenoid and the humerus is pushed into it.

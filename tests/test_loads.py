@@ -18,23 +18,19 @@ from cargen_fe.geometry.rays import distances_along
 from cargen_fe.joints import HIP
 from cargen_fe.layout import joint_layout
 from cargen_fe.loads.cases import HIP_CASES, get_load_case, read_load_cases
-from cargen_fe.loads.frame import Frame
-from cargen_fe.loads.hemipelvis import hemipelvis_frame, socket_opening
+from cargen_fe.loads.frame import Frame, socket_opening
+from cargen_fe.loads.hip_frames import femur_landmark_frame, pelvis_landmark_frame
+from cargen_fe.loads.hip_pelvis import hemipelvis_frame
 from cargen_fe.loads.joint_load import (
     GRAVITY,
     JointFrames,
+    bone_frames,
     check_body_mass,
     custom_case,
     resolve_load,
     seat_distance,
 )
-from cargen_fe.loads.landmarks import (
-    canonical,
-    femur_landmark_frame,
-    pelvis_landmark_frame,
-    place_landmarks,
-    read_landmarks,
-)
+from cargen_fe.loads.landmarks import canonical, place_landmarks, read_landmarks
 from cargen_fe.loads.long_bone import long_bone_frame
 from cargen_fe.phantom import revolve
 
@@ -207,6 +203,20 @@ def test_landmarks_missing_a_label(tmp_path):
                                          r"ASIS_L\+ASIS_R\+PT_L\+PT_R or .*the file has "
                                          r"ASIS_L, ASIS_R, PT_L"):
         pelvis_landmark_frame(m, origin=np.zeros(3))
+
+
+def test_landmarks_without_a_complete_set_name_each_bones_needs(tmp_path):
+    """Landmarks on the bones that complete no set of either frame rule: the message says
+    what each bone's frame needs."""
+    f, hp = femur()
+    p, sp = hemipelvis()
+    path = tmp_path / "few.csv"
+    a = p.points[0]
+    path.write_text(f"label,x,y,z\nASIS_L,{a[0]},{a[1]},{a[2]}\n")
+    with pytest.raises(InputError, match=r"few.csv: no complete landmark set for a frame: "
+                                         r"the pelvis needs ASIS_L\+ASIS_R\+PT_L\+PT_R or .*, "
+                                         r"the femur needs P2\+MPC\+LPC or P2\+MEC\+LEC"):
+        bone_frames(HIP, f, p, hp, sp, read_landmarks(path))
 
 
 @pytest.mark.parametrize("text, match", [

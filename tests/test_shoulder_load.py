@@ -15,6 +15,7 @@ from cargen_fe.joints import SHOULDER
 from cargen_fe.layout import joint_layout
 from cargen_fe.loads.cases import SHOULDER_CASES, get_load_case, read_load_cases
 from cargen_fe.loads.joint_load import bone_frames, custom_case, resolve_load
+from cargen_fe.loads.landmarks import read_landmarks
 from cargen_fe.loads.shoulder import humerus_frame, scapula_frame
 from cargen_fe.phantom import shoulder_phantom
 
@@ -81,6 +82,19 @@ def test_unknown_side_refuses_an_anterior_load():
     with pytest.raises(InputError, match="side is not known"):
         resolve_load([custom_case([400.0, 50.0, 0.0], "scapula", "N")], fr, layout)
     resolve_load([custom_case([400.0, 0.0, 30.0], "scapula", "N")], fr, layout)
+
+
+def test_shoulder_landmarks_are_refused_by_its_frame_rules(tmp_path):
+    """The shoulder's frame rules have no landmark frame: a landmark file is refused by
+    name, not passed over."""
+    ph = shoulder_phantom(EDGE)
+    path = tmp_path / "marks.csv"
+    c = ph.scapula.points[0]
+    path.write_text(f"label,x,y,z\nSAA,{c[0]},{c[1]},{c[2]}\n")
+    with pytest.raises(InputError, match="landmark frames are not implemented for the "
+                                         "shoulder"):
+        bone_frames(SHOULDER, ph.humerus, ph.scapula, _head_points(ph), _glenoid_points(ph),
+                    read_landmarks(path))
 
 
 def test_humerus_frame_follows_the_shaft_and_the_scapula():

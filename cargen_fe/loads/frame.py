@@ -24,9 +24,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import GeometryError
+from ..geometry.fitting import unit
+from ..geometry.sphere import fit_sphere
 from ..records import Record
 
-__all__ = ["Frame", "AXES", "axis_angles"]
+__all__ = ["Frame", "AXES", "axis_angles", "socket_opening"]
 
 #: The frame's axes in order (x, y, z).
 AXES = ("lateral", "anterior", "superior")
@@ -133,3 +135,24 @@ class Frame(Record):
         """The largest angle (degrees) between corresponding axes of two frames."""
         cos = np.clip(np.einsum("ij,ij->i", self.axes, other.axes), -1.0, 1.0)
         return float(np.degrees(np.arccos(cos)).max())
+
+
+def socket_opening(socket_points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The socket's centre, unit opening direction, radius and fit residual.
+
+    Parameters
+    ----------
+    socket_points : (n, 3) float
+        Points on the socket (its cartilage footprint's vertices).
+
+    Returns
+    -------
+    centre : (3,) float
+    opening : (3,) float
+        From the points' centroid through the centre (out of the socket).
+    radius, sigma : float
+        The fitted sphere's radius and the robust spread of its residuals (mm).
+    """
+    fit = fit_sphere(socket_points)
+    opening = unit(fit.centre - np.asarray(socket_points, dtype=np.float64).mean(axis=0))
+    return fit.centre, opening, fit.radius, fit.sigma

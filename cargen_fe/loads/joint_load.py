@@ -1,28 +1,28 @@
 """A joint's load for one subject: frames from its meshed bones, forces in newtons, the seat.
 
 :func:`joint_frames` finds the anatomical frames of a model's two bones (from the meshed
-bones and the cartilage bases, or from landmarks); :func:`resolve_load` turns load cases (%
-body weight in the head bone's frame) and a body mass into force vectors in the scan's
+bones and the cartilage bases, or from landmarks); :func:`resolve_load` turns load cases (in
+% body weight or newtons, in a bone's frame) and a body mass into force vectors in the scan's
 coordinates, one per phase; :func:`seat_distance` measures how far the driven bone must move
 along the first force before the cartilages touch.
 
-**Posture.** The load data give the force in the femur's frame; the hip angles of their
-instants are not in the data (:mod:`.cases`), so the femur is not posed: the force is
-applied in the femur's frame with the femur as scanned. Relative to the femur (and its
-cartilage) the force is then as measured; relative to the pelvis it is turned by the
-difference between the scanned hip posture and the activity's (the scanned posture's
-angles are reported, :attr:`JointLoad.scan_posture`). With rigid bones and force control,
-the pelvis takes the position that balances the force (it translates; its rotations are
-held).
+**Posture.** A case gives the force in one bone's frame (:class:`~.cases.LoadCase`
+``frame``); the joint angles of its instant are not in the load data (:mod:`.cases`), so no
+bone is posed: the force is applied in that bone's frame with the bone as scanned. Relative
+to that bone (and its cartilage) the force is then as measured; relative to the other bone it
+is turned by the difference between the scanned posture and the activity's (the scanned
+posture's angles are reported, :attr:`JointLoad.scan_posture`). With rigid bones and force
+control, the driven bone takes the position that balances the force (it translates; its
+rotations are held).
 
 **Which bone is pushed.** The data's force acts on the head (from the socket). The model
 holds one bone and drives the other (:class:`~cargen_fe.joints.Joint`): a driven socket bone
-(the hip's pelvis) is pushed with the force itself, a driven head bone with its opposite.
+is pushed with the force itself, a driven head bone with its opposite.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,19 +37,11 @@ from ..part import Part
 from ..records import Record
 from ..surface import Surface
 from ..topology import boundary_faces
+from . import hip_frames, shoulder
 from .cases import LoadCase
-from .frame import Frame
-from .hemipelvis import hemipelvis_frame, socket_opening
-from .landmarks import (
-    FEMUR_SETS,
-    PELVIS_SETS,
-    Landmarks,
-    femur_landmark_frame,
-    pelvis_landmark_frame,
-    place_landmarks,
-)
-from .long_bone import long_bone_frame
-from .shoulder import humerus_frame, scapula_frame
+from .frame import Frame, socket_opening
+from .frame_rules import FrameRule
+from .landmarks import Landmarks, place_landmarks
 
 __all__ = ["JointFrames", "LoadPhase", "JointLoad", "joint_frames", "bone_frames",
            "resolve_load",
@@ -94,7 +86,7 @@ class JointFrames(Record):
     Attributes
     ----------
     head, socket : Frame
-        The head bone's (femur) and the socket bone's (hemipelvis) frames used.
+        The head bone's and the socket bone's frames used.
     shape : dict of str to Frame
         The frames from the shape, by bone (equal to ``head``/``socket`` unless landmarks
         gave those).
@@ -111,23 +103,12 @@ class JointFrames(Record):
         return {self.head.bone: self.head, self.socket.bone: self.socket}
 
 
-def _long_bone(bone: Surface, head_pts: np.ndarray, socket_frame: Frame | None,
-               opening: np.ndarray, name: str) -> Frame:
-    return long_bone_frame(bone, head_pts, opening=opening, reference=socket_frame, name=name)
+#: Frame rules by name (:attr:`cargen_fe.joints.Joint.frames`), from the joints' anatomy
+#: modules.
+FRAME_RULES: dict[str, FrameRule] = {**hip_frames.RULES, **shoulder.RULES}
 
 
-#: Frame rules by name (:attr:`cargen_fe.joints.Joint.frames`): the socket bone's rule
-#: ``(bone, socket points, name) -> Frame``; the head bone's rule ``(bone, head points,
-#: socket frame, socket opening, name) -> Frame``.
-FRAME_RULES: dict[str, Callable[..., Frame]] = {
-    "hemipelvis": hemipelvis_frame,
-    "long_bone": _long_bone,
-    "scapula": scapula_frame,
-    "humerus": humerus_frame,
-}
-
-
-def _rule(name: str, joint: Joint) -> Callable[..., Frame]:
+def _rule(name: str, joint: Joint) -> FrameRule:
     if name not in FRAME_RULES:
         raise InputError(f"the {joint.name}'s frames ({name}) are not implemented yet; "
                          "its load cases cannot be applied")
@@ -179,10 +160,9 @@ def bone_frames(joint: Joint, head_bone: Surface, socket_bone: Surface, head_poi
     """The anatomical frames of a joint's two bones.
 
     From the shape, by the joint's frame rules (:attr:`~cargen_fe.joints.Joint.frames`):
-    the socket bone's first (the hemipelvis's), then the head bone's with it as reference.
-    With landmarks, the frames they allow (:data:`~.landmarks.FEMUR_SETS`,
-    :data:`~.landmarks.PELVIS_SETS`) replace the shape's, and the notes give the angle
-    between the two.
+    the socket bone's first, then the head bone's with it as reference. With landmarks, the
+    frames the rules build from them (:attr:`.FrameRule.landmarks`) replace the shape's, and
+    the notes give the angle between the two.
 
     Parameters
     ----------
@@ -200,35 +180,29 @@ def bone_frames(joint: Joint, head_bone: Surface, socket_bone: Surface, head_poi
     hs, ss = joint.head, joint.socket
     _, opening, _, _ = socket_opening(socket_points)
     socket_rule, head_rule = _rule(joint.frames[1], joint), _rule(joint.frames[0], joint)
-    s_shape = socket_rule(socket_bone, socket_points, name=ss.bone)
-    h_shape = head_rule(head_bone, head_points, s_shape, opening, hs.bone)
+    s_shape = socket_rule.shape(socket_bone, socket_points, name=ss.bone)
+    h_shape = head_rule.shape(head_bone, head_points, s_shape, opening, hs.bone)
     head, socket = h_shape, s_shape
     notes: list[str] = []
     if landmarks is not None:
         marks = place_landmarks(landmarks, {hs.bone: head_bone, ss.bone: socket_bone})
         notes.append(f"landmarks {marks.path}: {marks.note}")
-        if joint.name != "hip":
-            raise InputError(f"landmark frames are implemented for the hip, not the "
-                             f"{joint.name}")
-        if marks.find_set(PELVIS_SETS):
-            socket = pelvis_landmark_frame(marks, origin=s_shape.origin, name=ss.bone)
-            notes.append(f"{ss.bone} frame from the landmarks "
-                         f"{'+'.join(socket.landmarks)}: {socket.angle_to(s_shape):.1f} "
-                         "degrees from the shape's")
-        side = h_shape.side
-        if marks.find_set(FEMUR_SETS, side):
-            p1 = h_shape.details.get("p1")
-            head = femur_landmark_frame(marks, head_centre=h_shape.origin,
-                                        anterior_hint=h_shape.axes[1],
-                                        p1=None if p1 is None else np.asarray(p1),
-                                        side=side, name=hs.bone)
-            notes.append(f"{hs.bone} frame from the landmarks "
-                         f"{'+'.join(head.landmarks)}: {head.angle_to(h_shape):.1f} degrees "
-                         "from the shape's")
-        if head is h_shape and socket is s_shape:
-            raise InputError(f"{marks.path}: no complete landmark set for a frame: the "
-                             f"femur needs {' or '.join('+'.join(s) for s in FEMUR_SETS)}, "
-                             f"the pelvis {' or '.join('+'.join(s) for s in PELVIS_SETS)}")
+        rules = ((ss, socket_rule, s_shape), (hs, head_rule, h_shape))
+        if all(rule.landmarks is None for _, rule, _ in rules):
+            raise InputError(f"landmark frames are not implemented for the {joint.name}")
+        found: dict[str, Frame] = {}
+        for side, rule, shape in rules:
+            fr = rule.landmarks(marks, shape) if rule.landmarks is not None else None
+            if fr is not None:
+                found[side.bone] = fr
+                notes.append(f"{side.bone} frame from the landmarks "
+                             f"{'+'.join(fr.landmarks)}: {fr.angle_to(shape):.1f} degrees "
+                             "from the shape's")
+        if not found:
+            needs = ", ".join(f"the {side.bone} needs {rule.needs}" for side, rule, _ in rules
+                              if rule.landmarks is not None)
+            raise InputError(f"{marks.path}: no complete landmark set for a frame: {needs}")
+        head, socket = found.get(hs.bone, h_shape), found.get(ss.bone, s_shape)
     if head.side != socket.side:
         raise GeometryError(f"the {hs.bone} frame is a {head.side} one and the {ss.bone}'s a "
                             f"{socket.side} one: the bones are not one joint, or the "
@@ -309,7 +283,7 @@ class JointLoad(Record):
                 "load.phase_names": [p.name for p in self.phases], "load.seat": float(seat)}
 
 
-def custom_case(vector: Sequence[float], frame: str = "femur", units: str = "bw",
+def custom_case(vector: Sequence[float], frame: str = "head", units: str = "bw",
                 name: str = "custom") -> tuple[str, np.ndarray, str]:
     """A load given by its vector: ``(frame, components, units)`` checked.
 

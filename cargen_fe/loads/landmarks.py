@@ -1,4 +1,4 @@
-"""Anatomical landmarks: reading them, and the hip's frames built from them.
+"""Anatomical landmarks: reading them and placing them on the bones.
 
 Formats read by :func:`read_landmarks` (the ones 3D Slicer users have):
 
@@ -11,23 +11,9 @@ Formats read by :func:`read_landmarks` (the ones 3D Slicer users have):
 
 Labels are matched without regard to case, spaces, dashes or underscores, with an optional
 side (``ASIS_R``, ``R_ASIS``, ``RASIS``, ``ASIS right``, ``Right ASIS``); a label with an
-abbreviation in parentheses is matched by it (``Intercondylar Notch (ICN)``, ``Left Pubic
-Tubercle (PT)``, as in the VSD manual landmarks of Fischer et al. 2019/2020). The names are
-those of the RWTH hip tools (RWTHmediTEC/HipJointForceModel's OrthoLoad landmark files),
-with synonyms:
-
-=========  ==========================================  ===================================
-label      landmark                                    synonyms
-=========  ==========================================  ===================================
-HJC        femoral head (hip joint) centre              FHC, HC
-P1         femoral mid-line at the neck axis (Bergmann) -
-P2         intercondylar notch (Bergmann's P2)          ICN, NOTCH
-MPC, LPC   medial / lateral posterior condyle           PMC, PLC
-MEC, LEC   medial / lateral epicondyle                  ME, LE, MEPI, LEPI
-ASIS       anterior superior iliac spine                -
-PSIS       posterior superior iliac spine               -
-PT         pubic tubercle                               -
-=========  ==========================================  ===================================
+abbreviation in parentheses is matched by it (``Intercondylar Notch (ICN)``). The names and
+their synonyms are the joint presets' (:attr:`cargen_fe.joints.Joint.landmarks`); the frames
+built from them are the joints' frame rules (:data:`~.joint_load.FRAME_RULES`).
 
 The landmarks and the bones must share coordinates. :func:`place_landmarks` checks that
 the surface landmarks lie on the bones; when they lie on them only after the RAS <-> LPS
@@ -48,26 +34,19 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.fitting import unit
+from ..joints import JOINTS
 from ..records import Record
 from ..surface import Surface
-from .frame import Frame
 
-__all__ = ["Landmarks", "read_landmarks", "place_landmarks", "femur_landmark_frame",
-           "pelvis_landmark_frame", "LANDMARK_NAMES", "FEMUR_SETS", "PELVIS_SETS"]
+__all__ = ["Landmarks", "read_landmarks", "place_landmarks", "missing_landmarks",
+           "LANDMARK_NAMES", "canonical"]
 
-#: Canonical landmark names and their synonyms (normalised: upper case, letters and digits).
+#: Canonical landmark names and their synonyms (normalised: upper case, letters and digits),
+#: of every joint preset.
 LANDMARK_NAMES: dict[str, tuple[str, ...]] = {
-    "HJC": ("FHC", "HC"), "P1": (), "P2": ("ICN", "NOTCH"), "MPC": ("PMC",), "LPC": ("PLC",),
-    "MEC": ("ME", "MEPI"), "LEC": ("LE", "LEPI"), "ASIS": (), "PSIS": (), "PT": (),
-}
-#: Labels inside the bone (not checked for lying on its surface).
-_INSIDE = {"HJC", "P1"}
-#: The landmark sets that give a femur frame, in order of preference.
-FEMUR_SETS: tuple[tuple[str, ...], ...] = (("P2", "MPC", "LPC"), ("P2", "MEC", "LEC"))
-#: The landmark sets that give a pelvis frame (both sides), in order of preference.
-PELVIS_SETS: tuple[tuple[str, ...], ...] = (("ASIS_L", "ASIS_R", "PT_L", "PT_R"),
-                                            ("ASIS_L", "ASIS_R", "PSIS_L", "PSIS_R"))
+    name: syn for j in JOINTS.values() for name, syn in j.landmarks}
+#: Labels inside a bone (not checked for lying on its surface).
+_INSIDE = {name for j in JOINTS.values() for name in j.inner_landmarks}
 _ON_BONE = 5.0  # mm: a surface landmark this far from its bone is misplaced
 
 
@@ -311,100 +290,11 @@ def place_landmarks(marks: Landmarks, bones: Mapping[str, Surface],
                           f"{tolerance:g} mm; median {np.median(d1[d1 <= tolerance]):.1f} mm)")
 
 
-def _missing(marks: Landmarks, sets: Sequence[Sequence[str]], side: str, what: str) -> str:
+def missing_landmarks(marks: Landmarks, sets: Sequence[Sequence[str]], side: str,
+                      what: str) -> str:
+    """The message for a frame ``what`` whose landmark ``sets`` the file does not complete:
+    what it needs and what the file has."""
     have = ", ".join(marks.labels.get(k, k) for k in sorted(marks.points)) or "none"
     need = " or ".join("+".join(s) for s in sets)
     return (f"{marks.path}: the {what} frame needs the landmarks {need} "
             f"(side {side or 'any'}); the file has {have}")
-
-
-def femur_landmark_frame(marks: Landmarks, *, head_centre: np.ndarray,
-                         anterior_hint: np.ndarray, p1: np.ndarray | None = None,
-                         side: str = "", name: str = "femur") -> Frame:
-    """The femur's frame (Bergmann et al. 2016) from landmarks.
-
-    z from P2 (the intercondylar notch) to P1 (or to the head centre when P1 is neither
-    given nor found); x along the posterior condyles (MPC to LPC) or, without them, the
-    epicondyles (MEC to LEC), across z; the origin the head centre (the HJC landmark, else
-    ``head_centre``).
-
-    Parameters
-    ----------
-    marks : Landmarks
-    head_centre : (3,) float
-        The fitted head centre, used without an HJC landmark.
-    anterior_hint : (3,) float
-        A vector pointing anterior (the shape frame's): tells the side.
-    p1 : (3,) float, optional
-        P1 from the shape, used without a P1 landmark.
-    side : str
-        ``left`` / ``right`` when the labels carry a side.
-
-    Raises
-    ------
-    InputError
-        No landmark set of :data:`FEMUR_SETS`.
-    """
-    used = marks.find_set(FEMUR_SETS, side)
-    if used is None:
-        raise InputError(_missing(marks, FEMUR_SETS, side, name))
-    get = lambda k: marks.get(k, side)  # noqa: E731
-    hjc = get("HJC")
-    origin = hjc if hjc is not None else np.asarray(head_centre, dtype=np.float64)
-    top = get("P1")
-    top_src = "P1" if top is not None else ("P1 from the shape" if p1 is not None else "HJC")
-    if top is None:
-        top = p1 if p1 is not None else origin
-    p2, med, lat = (marks.get(k, side) for k in (used[0], used[1], used[2]))
-    assert p2 is not None and med is not None and lat is not None
-    z = unit(np.asarray(top) - p2)
-    x = unit((lat - med) - ((lat - med) @ z) * z)
-    y = np.cross(z, x)
-    if y @ np.asarray(anterior_hint, dtype=np.float64) < 0:
-        y = -y
-    labels = tuple(marks.labels.get(k, k) for k in marks.points
-                   if k.split("_")[0] in {*used, "HJC", "P1"})
-    axis = "posterior condyles" if used[1] == "MPC" else "epicondyles"
-    return Frame(bone=name, origin=origin, axes=np.stack([x, y, z]),
-                 method=f"landmarks from {marks.path}: z from P2 to {top_src}, x along the "
-                        f"{axis}; {marks.note}".rstrip("; "),
-                 landmarks=labels, details={"landmark_set": list(used)})
-
-
-def pelvis_landmark_frame(marks: Landmarks, *, origin: np.ndarray, name: str = "pelvis"
-                          ) -> Frame:
-    """The pelvis's frame from both sides' landmarks.
-
-    With ``ASIS_L, ASIS_R, PT_L, PT_R``: the anterior pelvic plane (right = ASIS_L to
-    ASIS_R; anterior = the plane's normal, away from the acetabulum). With ``ASIS_L, ASIS_R,
-    PSIS_L, PSIS_R``: the pelvis frame of Wu et al. 2002 (J Biomech 35:543; right = ASIS_L
-    to ASIS_R; anterior across it in the plane of the ASISs and the PSISs' midpoint). The
-    lateral axis points to the side of ``origin`` (the acetabulum's centre).
-
-    Raises
-    ------
-    InputError
-        No landmark set of :data:`PELVIS_SETS`.
-    """
-    used = marks.find_set(PELVIS_SETS)
-    if used is None:
-        raise InputError(_missing(marks, PELVIS_SETS, "", name))
-    al, ar, bl, br = (marks.points[k] for k in used)
-    right = unit(ar - al)
-    mid_a = 0.5 * (al + ar)
-    if used[2].startswith("PT"):
-        n = unit(np.cross(right, 0.5 * (bl + br) - mid_a))
-        anterior = n if (np.asarray(origin) - mid_a) @ n < 0 else -n
-        how = "the anterior pelvic plane (ASIS and pubic tubercles)"
-    else:
-        back = 0.5 * (bl + br)
-        a = mid_a - back
-        anterior = unit(a - (a @ right) * right)
-        how = "Wu et al. 2002 (ASIS and PSIS)"
-    c = np.asarray(origin, dtype=np.float64)
-    lateral = right if (c - mid_a) @ right > 0 else -right
-    sup = unit(np.cross(right, anterior))  # (right, anterior, superior) is right-handed
-    labels = tuple(marks.labels.get(k, k) for k in used)
-    return Frame(bone=name, origin=c, axes=np.stack([lateral, anterior, sup]),
-                 method=f"landmarks from {marks.path}: {how}; {marks.note}".rstrip("; "),
-                 landmarks=labels, details={"landmark_set": list(used)})

@@ -43,11 +43,13 @@ from ..geometry.fitting import unit
 from ..geometry.sphere import fit_sphere
 from ..surface import Surface
 from .frame import Frame
+from .frame_rules import FrameRule
 from .long_bone import area_centroid, principal_axis
 
 log = logging.getLogger(__name__)
 
-__all__ = ["scapula_frame", "humerus_frame", "ROUND_GLENOID", "MIN_POSTERIOR", "MIN_LENGTH"]
+__all__ = ["scapula_frame", "humerus_frame", "ROUND_GLENOID", "MIN_POSTERIOR", "MIN_LENGTH",
+           "RULES"]
 
 #: A glenoid whose long axis is less than this factor longer than its short one is treated
 #: as round (its long axis does not tell superior).
@@ -184,3 +186,8 @@ def humerus_frame(bone: Surface, head_points: np.ndarray, socket_frame: Frame | 
                           "head_fit_sigma_mm": round(float(head.sigma), 3),
                           "length_from_head_mm": round(reach, 1),
                           "side_cue": f"the scapula's ({socket_frame.side})"})
+
+
+#: The shoulder's frame rules by name (:attr:`cargen_fe.joints.Joint.frames`): from the
+#: shape only.
+RULES = {"scapula": FrameRule(scapula_frame), "humerus": FrameRule(humerus_frame)}

@@ -30,38 +30,16 @@ import numpy as np
 
 from ..errors import GeometryError
 from ..geometry.fitting import unit
-from ..geometry.sphere import fit_sphere
 from ..surface import Surface
-from .frame import Frame
+from .frame import Frame, socket_opening
 
-__all__ = ["hemipelvis_frame", "socket_opening"]
+__all__ = ["hemipelvis_frame"]
 
 _FAR = 0.7          # the iliac crest: faces beyond this fraction of the largest distance
 _MEDIAL_REACH = 10.0  # mm: the symphysis is the bone within this of the most medial point
 #                      below the acetabulum (a distance, so any mesh resolution gives it)
 _ILIUM_HIGH = 0.3   # the spine is searched above this fraction of the largest distance
 _PUBIS_MEDIAL = 0.25  # the tubercle is searched medial of this fraction of it
-
-
-def socket_opening(socket_points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """The socket's centre, unit opening direction, radius and fit residual.
-
-    Parameters
-    ----------
-    socket_points : (n, 3) float
-        Points on the socket (its cartilage footprint's vertices).
-
-    Returns
-    -------
-    centre : (3,) float
-    opening : (3,) float
-        From the points' centroid through the centre (out of the socket).
-    radius, sigma : float
-        The fitted sphere's radius and the robust spread of its residuals (mm).
-    """
-    fit = fit_sphere(socket_points)
-    opening = unit(fit.centre - np.asarray(socket_points, dtype=np.float64).mean(axis=0))
-    return fit.centre, opening, fit.radius, fit.sigma
 
 
 def _across(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
