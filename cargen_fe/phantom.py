@@ -25,10 +25,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .joints import get_joint
 from .surface import Surface
 
 __all__ = ["HipPhantom", "hip_phantom", "revolve", "revolve_segments", "GapPhantom",
-           "gap_phantom", "cap_plate", "sacrum_phantom", "ShoulderPhantom", "shoulder_phantom"]
+           "gap_phantom", "cap_plate", "sacrum_phantom", "ShoulderPhantom", "shoulder_phantom",
+           "joint_phantom", "PHANTOM_NOTES"]
+
+#: What each joint's phantom (:func:`joint_phantom`) is, for help texts.
+PHANTOM_NOTES = {
+    "hip": "a femoral head of radius 24 mm, a 2 mm joint gap, a fovea, an acetabular fossa",
+    "shoulder": "a humeral head on a glenoid dish",
+}
 
 
 def _resample(profile: np.ndarray, h: float) -> np.ndarray:
@@ -500,3 +508,22 @@ def shoulder_phantom(edge_length: float = 1.5, *, head_radius: float = 24.0,
     scapula = Surface(_tilt(body, tilt), dish.faces, dish.name)
     return ShoulderPhantom(humerus, scapula, R, gap, float(neck_angle), float(Rg), alpha,
                            float(tilt), tubercle)
+
+
+def joint_phantom(joint: str, edge_length: float = 1.5) -> dict[str, Surface]:
+    """A joint's phantom bones (:data:`PHANTOM_NOTES`) by the joint's bone names, the head's
+    bone first.
+
+    Examples
+    --------
+    >>> list(joint_phantom("shoulder", 3.0))
+    ['humerus', 'scapula']
+    """
+    j = get_joint(joint)
+    if j.name == "hip":
+        ph = hip_phantom(edge_length)
+        bones = (ph.femur, ph.pelvis)
+    else:
+        sh = shoulder_phantom(edge_length)
+        bones = (sh.humerus, sh.scapula)
+    return dict(zip(j.bones, bones, strict=True))

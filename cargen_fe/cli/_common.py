@@ -1,11 +1,11 @@
 """Helpers shared by the subcommand modules: inputs, output, parameter and scenario flags.
 
 Every command that takes bones takes them the same way: ``HEAD_BONE SOCKET_BONE`` and
-``--joint hip|shoulder`` (the hip: ``FEMUR PELVIS``, the shoulder: ``HUMERUS SCAPULA``), plus
-``--sacrum`` for the hip's sacroiliac layer. What a command changes (``--params``,
-``--scenario``, ``--set`` and the named flags) is collected into one
-:class:`~cargen_fe.pipeline.Changes` and applied to the joint's defaults by
-:func:`options_from_args`.
+``--joint hip|shoulder`` (the bones the joint's preset names, :mod:`cargen_fe.joints`), plus
+``--sacrum`` for a layer whose secondary bone joins the joint's model (the hip's sacroiliac).
+What a command changes (``--params``, ``--scenario``, ``--set`` and the named flags) is
+collected into one :class:`~cargen_fe.pipeline.Changes` and applied to the joint's defaults
+by :func:`options_from_args`.
 """
 
 from __future__ import annotations
@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from ..config import parse_assignment
-from ..joints import JOINTS, get_joint
+from ..joints import JOINTS, Side, get_joint
 
-__all__ = ["add_bone_inputs", "add_bones_command", "add_folder_io", "add_output_flags",
+__all__ = ["each_joint", "bone_names", "add_bone_inputs", "add_bones_command", "add_folder_io",
+           "add_output_flags",
            "add_param_flags", "add_units_flag", "add_bone_mesh_flag", "add_scenario_flags",
            "add_joint_flag", "bone_files_of", "changes_from_args", "options_from_args", "emit",
            "say", "add_load_flags", "load_options_from_args"]
@@ -40,23 +41,47 @@ def add_joint_flag(p: argparse.ArgumentParser) -> None:
                    help=f"the joint (default hip): {names}")
 
 
+def each_joint(side: str) -> str:
+    """A side's bone in every preset, for help texts: ``"the humerus (shoulder)"`` joined by
+    ``or``; ``side`` is ``head`` or ``socket``."""
+    def name(s: Side) -> str:
+        return s.label or s.bone
+    return " or ".join(f"the {name(getattr(j, side))} ({j.name})" for j in JOINTS.values())
+
+
+def bone_names(sep: str = ", ", suffix: str = "") -> str:
+    """Each preset's bones (and the secondary bones of the layers its model may hold), for
+    help texts: ``"femur.ply, pelvis.ply, [sacrum.ply] (hip); ..."`` with ``suffix=".ply"``.
+    """
+    out = []
+    for j in JOINTS.values():
+        extra = [f"[{g.secondary}{suffix}]" for g in j.gap_layers if g.in_joint_model]
+        out.append(sep.join([f"{b}{suffix}" for b in j.bones] + extra) + f" ({j.name})")
+    return "; ".join(out)
+
+
+def _sacrum_help() -> str:
+    j = next(j for j in JOINTS.values() if j.with_layer("sacrum") is not None)
+    g = j.with_layer("sacrum")
+    assert g is not None
+    return (f"{j.name}: also the {g.secondary}: the {g.name} layer ({g.primary} to "
+            f"{g.secondary}) and the {g.secondary} join the model, tied to the {g.primary}, "
+            f"and the {g.secondary} is driven instead of the {j.loaded.bone}; its parameters "
+            f"are the [{g.name}] table / {g.name}.KEY")
+
+
 def add_bone_inputs(p: argparse.ArgumentParser, *, sacrum: bool = True) -> None:
     """``HEAD_BONE SOCKET_BONE -o OUTDIR --joint J`` (and ``--sacrum``)."""
     p.add_argument("head_bone", type=Path, metavar="HEAD_BONE",
-                   help="the bone of the joint's head: the femur (hip) or the humerus "
-                        "(shoulder); STL, OBJ, PLY, OFF, VTK, VTU, ...")
+                   help=f"the bone of the joint's head: {each_joint('head')}; STL, OBJ, PLY, "
+                        "OFF, VTK, VTU, ...")
     p.add_argument("socket_bone", type=Path, metavar="SOCKET_BONE",
-                   help="the bone of the joint's socket: the hemipelvis (hip) or the scapula "
-                        "(shoulder)")
+                   help=f"the bone of the joint's socket: {each_joint('socket')}")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUTDIR",
                    help="folder to write into (created if missing)")
     add_joint_flag(p)
     if sacrum:
-        p.add_argument("--sacrum", type=Path, metavar="SACRUM",
-                       help="hip: also the sacrum: the sacroiliac layer (pelvis to sacrum) "
-                            "and the sacrum join the model, tied to the pelvis, and the "
-                            "sacrum is driven instead of the pelvis; its parameters are the "
-                            "[sacroiliac] table / sacroiliac.KEY")
+        p.add_argument("--sacrum", type=Path, metavar="SACRUM", help=_sacrum_help())
 
 
 def add_folder_io(p: argparse.ArgumentParser, name: str, metavar: str, help: str, *,
@@ -90,8 +115,9 @@ def add_param_flags(p: argparse.ArgumentParser, *, scenario: bool = False) -> No
     """``--params``, ``--joint-space``, ``--set`` and ``--units``; with ``scenario``
     ``--set`` also takes scenario keys."""
     p.add_argument("--params", metavar="FILE", type=Path,
-                   help="TOML file of parameters: the joint's cartilage tables ([femoral], "
-                        "[acetabular] for the hip; [humeral], [glenoid] for the shoulder), "
+                   help="TOML file of parameters: the joint's cartilage tables ("
+                        + "; ".join(f"[{j.head.cartilage}], [{j.socket.cartilage}] for the "
+                                    f"{j.name}" for j in JOINTS.values()) + "), "
                         "[thickness], [joint_space], [repair], [interface], [bone_mesh], a gap "
                         "layer's ([sacroiliac]); missing values keep the defaults; 'paper' "
                         "selects the paper's method (hip)")
@@ -102,7 +128,8 @@ def add_param_flags(p: argparse.ArgumentParser, *, scenario: bool = False) -> No
                         "joint_space.target_gap")
     also = (" or a scenario value, e.g. --set load.displacement=0.5" if scenario else "")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
-                   help="override one parameter, e.g. --set femoral.delta=4.5" + also
+                   help="override one parameter, e.g. --set "
+                        f"{get_joint('hip').head.cartilage}.delta=4.5" + also
                         + " (repeatable; applied after the files and the named flags)")
     add_units_flag(p)
 
@@ -163,8 +190,8 @@ def add_load_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--load-vector", type=float, nargs=3, metavar=("X", "Y", "Z"),
                    dest="load_vector", help="a custom force on the head bone (one more step)")
     g.add_argument("--load-frame", default="head", metavar="FRAME", dest="load_frame",
-                   help="frame of --load-vector: head (the femur's: lateral, anterior, "
-                        "superior; default), socket (the pelvis's) or scan")
+                   help="frame of --load-vector: head (the head bone's: lateral, anterior, "
+                        "superior; default), socket (the socket bone's) or scan")
     g.add_argument("--load-units", choices=["bw", "N"], default="bw", dest="load_units",
                    help="units of --load-vector: %% body weight (default) or newtons")
     g.add_argument("--landmarks", action="append", default=[], type=Path, metavar="FILE",

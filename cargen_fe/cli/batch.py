@@ -9,7 +9,15 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ._common import add_joint_flag, add_output_flags, add_param_flags, changes_from_args, emit, say
+from ._common import (
+    add_joint_flag,
+    add_output_flags,
+    add_param_flags,
+    bone_names,
+    changes_from_args,
+    emit,
+    say,
+)
 from .run import add_pipeline_flags, pipeline_options
 
 HELP = "run a cohort (one subject per row of a CSV or TOML file) as Dask tasks"
@@ -21,9 +29,9 @@ unchanged); OUTDIR gets cohort.csv, cohort.json and cohort.png. Exit code 0: eve
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser("batch", help=HELP, description=f"{HELP}. {DESCRIPTION}")
     p.add_argument("cohort", type=Path, nargs="?",
-                   help="CSV or TOML: id, the joint's bone columns (femur,pelvis and optional "
-                        "sacrum; humerus,scapula) and optional joint, params, scenario, units, "
-                        "backend, layers, cartilage_cell and SECTION.KEY columns; relative "
+                   help="CSV or TOML: id, the joint's bone columns ("
+                        + bone_names(sep=",") + ") and optional joint, params, scenario, "
+                        "units, backend, layers, cartilage_cell and SECTION.KEY columns; relative "
                         "paths are relative to the cohort file")
     p.add_argument("-o", "--output", type=Path, metavar="OUTDIR",
                    help="the cohort folder: OUTDIR/<id>/ per subject and the table")

@@ -8,11 +8,11 @@ import argparse
 from . import _common as common
 
 HELP = "clean the bone surfaces and adapt them to the joint (the first stage of run)"
-DESCRIPTION = """Writes the bones by the joint's names (femur.ply, pelvis.ply and sacrum.ply;
-humerus.ply, scapula.ply) in mm: graded, each bone is remeshed to bone_mesh.joint_size in the
-joint, growing to bone_mesh.far_size away from it; with --bone-mesh full it is cleaned and
-every triangle kept. bones.json records the cleaning, the faces before and after and the
-distance to the segmented bone. Give its files to 'cargen-fe cartilage'."""
+DESCRIPTION = f"""Writes the bones by the joint's names ({common.bone_names(suffix=".ply")})
+in mm: graded, each bone is remeshed to bone_mesh.joint_size in the joint, growing to
+bone_mesh.far_size away from it; with --bone-mesh full it is cleaned and every triangle kept.
+bones.json records the cleaning, the faces before and after and the distance to the segmented
+bone. Give its files to 'cargen-fe cartilage'."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -6,14 +6,16 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
+from ..joints import JOINTS
 from . import _common as common
 
 HELP = "generate the joint's cartilage from its two bone surfaces"
-DESCRIPTION = """(used as given: 'cargen-fe bones' first adapts them to the joint, as run does).
-Writes the cleaned bones, the closed cartilage surfaces (femoral and acetabular for the hip,
-humeral and glenoid for the shoulder), their bone-side and articulating surfaces (PLY), the
-exact arrays (cartilage.npz), the parameters used (params.toml) and the measures
-(measures.json)."""
+_CARTILAGES = "; ".join(f"{j.head.cartilage} and {j.socket.cartilage} for the {j.name}"
+                       for j in JOINTS.values())
+DESCRIPTION = f"""(used as given: 'cargen-fe bones' first adapts them to the joint, as run
+does). Writes the cleaned bones, the closed cartilage surfaces ({_CARTILAGES}), their
+bone-side and articulating surfaces (PLY), the exact arrays (cartilage.npz), the parameters
+used (params.toml) and the measures (measures.json)."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:

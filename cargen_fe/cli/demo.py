@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..joints import JOINTS, get_joint
+from ..phantom import PHANTOM_NOTES
 from ._common import add_output_flags, emit, say
 from .run import add_pipeline_flags, exit_code, summary_table
 
@@ -13,25 +15,28 @@ HELP = "run the whole pipeline on the built-in synthetic hip phantom"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser("demo", help=HELP, description=HELP + " (generated in code: a femoral "
-                       "head of radius 24 mm, a 2 mm joint gap, a fovea, an acetabular fossa). "
-                       "Solves when FEBio is found; otherwise says where the .feb is.")
+    p = sub.add_parser("demo", help=HELP, description=HELP + " (generated in code: "
+                       f"{PHANTOM_NOTES['hip']}). Solves when FEBio is found; otherwise says "
+                       "where the .feb is.")
     p.add_argument("output", nargs="?", type=Path, default=Path("cargen-demo"),
                    metavar="OUTDIR", help="output folder (default ./cargen-demo)")
     p.add_argument("--edge", type=float, default=2.5,
                    help="phantom triangle edge length in mm (default 2.5)")
-    p.add_argument("--joint", choices=["hip", "shoulder"], default="hip",
-                   help="the phantom hip (default) or the phantom shoulder (a humeral head on "
-                        "a glenoid dish; the model's default load pushes the head into the "
-                        "glenoid with 444 N)")
+    p.add_argument("--joint", choices=list(JOINTS), default="hip",
+                   help="the joint's phantom (default hip): "
+                        + "; ".join(f"{k}: {v}" for k, v in PHANTOM_NOTES.items()))
+    si = get_joint("hip").with_layer("sacrum")
+    assert si is not None
     p.add_argument("--gap-layers", action="store_true",
-                   help="also the gap layers: a phantom sacrum over the pelvis (2 mm gap; the "
-                        "sacroiliac layer and the sacrum go into the model, the sacrum is "
-                        "driven) and a pubic-symphysis phantom (two curved plates 3 mm apart: "
-                        "layer, mesh and model in OUTDIR/pubic/)")
+                   help=f"also the gap layers: a phantom {si.secondary} over the {si.primary} "
+                        f"(2 mm gap; the {si.name} layer and the {si.secondary} go into the "
+                        f"model, the {si.secondary} is driven) and a pubic-symphysis phantom "
+                        "(two curved plates 3 mm apart: layer, mesh and model in "
+                        "OUTDIR/pubic/)")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    help="override one parameter or scenario value, e.g. --set "
-                        "femoral.delta=4.5 or --set load.displacement=0.5 (repeatable)")
+                        f"{get_joint('hip').head.cartilage}.delta=4.5 or --set "
+                        "load.displacement=0.5 (repeatable)")
     add_pipeline_flags(p)
     add_output_flags(p)
     p.set_defaults(solve=None)
@@ -59,26 +64,19 @@ def _write_if_changed(path: Path, surface) -> Path:
 def run(args: argparse.Namespace) -> int:
     from ..errors import CargenError, InputError
     from ..febio.runner import find_febio
-    from ..phantom import hip_phantom, sacrum_phantom, shoulder_phantom
+    from ..phantom import joint_phantom, sacrum_phantom
     from ..pipeline import PipelineOptions, run_pipeline
     from .run import pipeline_options, solve_progress
 
     out: Path = args.output
     inp = out / "input"
-    if args.joint == "shoulder":
-        if args.gap_layers:
-            raise InputError("--gap-layers belongs with the hip (the shoulder has none)")
-        sh = shoulder_phantom(args.edge)
-        bones = {"humerus": _write_if_changed(inp / "phantom_humerus.ply", sh.humerus),
-                 "scapula": _write_if_changed(inp / "phantom_scapula.ply", sh.scapula)}
-        say(args, f"phantom shoulder written to {inp}/ ({sh.humerus.n_faces} + "
-                  f"{sh.scapula.n_faces} triangles)")
-    else:
-        ph = hip_phantom(args.edge)
-        bones = {"femur": _write_if_changed(inp / "phantom_femur.ply", ph.femur),
-                 "pelvis": _write_if_changed(inp / "phantom_pelvis.ply", ph.pelvis)}
-        say(args, f"phantom hip written to {inp}/ ({ph.femur.n_faces} + {ph.pelvis.n_faces} "
-                  "triangles)")
+    joint = get_joint(args.joint)
+    if args.gap_layers and joint.with_layer("sacrum") is None:
+        raise InputError(f"--gap-layers belongs with the hip (the {joint.name} has none)")
+    made = joint_phantom(joint.name, args.edge)
+    bones = {k: _write_if_changed(inp / f"phantom_{k}.ply", s) for k, s in made.items()}
+    say(args, f"phantom {joint.name} written to {inp}/ ("
+              + " + ".join(str(s.n_faces) for s in made.values()) + " triangles)")
     if args.gap_layers:
         bones["sacrum"] = _write_if_changed(inp / "phantom_sacrum.ply",
                                             sacrum_phantom(args.edge))

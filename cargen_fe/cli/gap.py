@@ -1,8 +1,9 @@
 """``cargen-fe gap PRIMARY [PRIMARY2] SECONDARY -o OUTDIR --layer sacroiliac|pubic``: the
 layer that fills a gap joint (sacroiliac joint, pubic symphysis).
 
-With two hemipelves before the sacrum (sacroiliac), both sides are made, each in its own
-subfolder of OUTDIR named after its hemipelvis file (``OUTDIR/<stem>/``)."""
+With two primary bones before the secondary (the sacroiliac joints of both sides), both are
+made, each in its own subfolder of OUTDIR named after its primary bone's file
+(``OUTDIR/<stem>/``)."""
 
 from __future__ import annotations
 
@@ -21,10 +22,13 @@ DESCRIPTION = (
     "(primary.ply, secondary.ply), the closed layer, its base and top (PLY), the exact arrays "
     "(cartilage.npz), the parameters used (params.toml) and the measures and checks "
     "(measures.json). Mesh it with 'cargen-fe mesh OUTDIR -o MESH_DIR'.")
-BONES_HELP = ("the bones: PRIMARY SECONDARY, where the primary is the hemipelvis "
-              "(sacroiliac) or the left hemipelvis (pubic) and the secondary the sacrum "
-              "(sacroiliac) or the right hemipelvis (pubic); for the sacroiliac joints of both "
-              "sides give both hemipelves before the sacrum: LEFT RIGHT SACRUM")
+_SI = next(g for g in GAP_LAYERS.values() if g.in_joint_model)
+BONES_HELP = ("the bones: PRIMARY SECONDARY, where the primary is the "
+              + " or the ".join(f"{g.primary_label} ({g.name})" for g in GAP_LAYERS.values())
+              + " and the secondary the "
+              + " or the ".join(f"{g.secondary_label} ({g.name})" for g in GAP_LAYERS.values())
+              + f"; for the {_SI.name} joints of both sides give both primary bones before the "
+                f"{_SI.secondary}: LEFT RIGHT {_SI.secondary.upper()}")
 
 
 #: The options: flags and argparse keywords.

@@ -8,12 +8,11 @@ from ..joints import JOINTS
 from ._common import add_output_flags, emit
 
 HELP = "list the physiological load cases (in-vivo contact forces) with their sources"
-DESCRIPTION = """Each case is the force on the head bone (the femoral or humeral head): the
-hip's in %% body weight in the femur's frame (Bergmann's; x lateral, y anterior, z superior),
-the shoulder's in N in the scapula's glenoid frame. 'cargen-fe run ... --load CASE --body-mass
-KG' applies it by force, one FEBio step per case (the shoulder's model has compression-444 by
-default). --load-cases FILE adds cases from a TOML file ([[case]]: name, force_bw or force_n,
-source)."""
+DESCRIPTION = """Each case is the force on the joint's head, in % body weight or in N, in the
+anatomical frame of the bone it names (x lateral, y anterior, z superior). 'cargen-fe run ...
+--load CASE --body-mass KG' applies it by force, one FEBio step per case (the shoulder's model
+has compression-444 by default). --load-cases FILE adds cases from a TOML file ([[case]]:
+name, force_bw or force_n, source)."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -43,8 +42,8 @@ def run(args: argparse.Namespace) -> int:
         lines.append(f"  magnitude: {c.magnitude_source}")
         lines.append(f"  direction: {c.direction_source}")
         if c.hip_angles is None and c.joint == "hip":
-            lines.append("  posture: the hip angles of the instant are not in the data; "
-                         "the femur is applied as scanned")
+            lines.append("  posture: the joint angles of the instant are not in the data; "
+                         f"the {JOINTS[c.joint].side(c.frame).bone} is applied as scanned")
         if c.note:
             lines.append(f"  note: {c.note}")
         for r in references_for(c.name):
