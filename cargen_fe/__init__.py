@@ -9,7 +9,7 @@ Examples
 --------
 >>> import cargen_fe as cf
 >>> ph = cf.hip_phantom(4.0)
->>> jc = cf.generate_cartilage(ph.femur, ph.pelvis)
+>>> jc = cf.generate_cartilage(ph.head, ph.socket)
 >>> round(jc.head_measures.max_thickness, 1) > 0
 True
 """

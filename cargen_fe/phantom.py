@@ -138,6 +138,16 @@ class HipPhantom:
 
     femur: Surface
     pelvis: Surface
+
+    @property
+    def head(self) -> Surface:
+        """The head's bone (the femur)."""
+        return self.femur
+
+    @property
+    def socket(self) -> Surface:
+        """The socket's bone (the pelvis)."""
+        return self.pelvis
     head_radius: float
     gap: float
     neck_angle: float
@@ -390,6 +400,16 @@ class ShoulderPhantom:
     glenoid_angle: float
     tilt: float
     tubercle: np.ndarray
+
+    @property
+    def head(self) -> Surface:
+        """The head's bone (the humerus)."""
+        return self.humerus
+
+    @property
+    def socket(self) -> Surface:
+        """The socket's bone (the scapula)."""
+        return self.scapula
 
     @property
     def head_area(self) -> float:

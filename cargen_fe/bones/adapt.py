@@ -41,9 +41,9 @@ Examples
 >>> from cargen_fe.phantom import hip_phantom
 >>> from cargen_fe.bones.params import BoneMeshParams
 >>> ph = hip_phantom(2.0)
->>> given = JointBones({"a": ph.femur, "b": ph.pelvis})
+>>> given = JointBones({"a": ph.head, "b": ph.socket})
 >>> out = adapt_bones(given, BoneMeshParams(joint_size=2.0), [("a", "b")])
->>> out["a"].n_faces < ph.femur.n_faces and out.adaptation["a"].mean_distance < 0.2
+>>> out["a"].n_faces < ph.head.n_faces and out.adaptation["a"].mean_distance < 0.2
 True
 """
 

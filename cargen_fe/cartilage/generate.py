@@ -293,7 +293,7 @@ def generate_cartilage(head: Surface, socket: Surface, params: CartilageParams |
     --------
     >>> from cargen_fe.phantom import hip_phantom
     >>> ph = hip_phantom(2.0)
-    >>> jc = generate_cartilage(ph.femur, ph.pelvis)
+    >>> jc = generate_cartilage(ph.head, ph.socket)
     >>> round(jc.space.median, 1), jc.head_measures.thin_fraction
     (2.0, 0.0)
 

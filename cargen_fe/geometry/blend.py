@@ -126,7 +126,7 @@ def harmonic_extension(surface: Surface, mask: np.ndarray, known: np.ndarray,
     --------
     >>> from cargen_fe.phantom import hip_phantom
     >>> import numpy as np
-    >>> s = hip_phantom(3.0).femur
+    >>> s = hip_phantom(3.0).head
     >>> region = s.face_centroids[:, 2] > 10
     >>> top = np.flatnonzero(s.points[:, 2] > 20)
     >>> f = harmonic_extension(s, region, top, np.full(len(top), 1.5))

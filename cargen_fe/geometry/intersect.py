@@ -14,8 +14,7 @@ faces that share vertices in self mode: pairs sharing a vertex are skipped by de
 the shared vertex or edge (a fold or a flipped fan triangle). A zero-area triangle is never the
 target of the 2D test, but its edges are still tested against the other triangle.
 
-Speed: the femur of the shared hip (55,600 faces) takes about 0.3 s (0.45 s with
-``exclude_shared=False``).
+Its cost on real bones is measured in the docs (explanation/bone-repair).
 
 Examples
 --------

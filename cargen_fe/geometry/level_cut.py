@@ -243,7 +243,7 @@ def level_cut(surface: Surface, field: np.ndarray, *, snap: float = 0.4,
     --------
     >>> import numpy as np
     >>> from cargen_fe.phantom import hip_phantom
-    >>> s = hip_phantom(3.0).femur
+    >>> s = hip_phantom(3.0).head
     >>> cut = level_cut(s, s.points[:, 2] - 10.3)
     >>> cut.surface.is_closed, bool(np.all(cut.surface.face_centroids[cut.inside, 2] > 10.3))
     (True, True)

@@ -28,7 +28,7 @@ Examples
 --------
 >>> import numpy as np
 >>> from cargen_fe.phantom import hip_phantom
->>> bone = hip_phantom(3.0).femur
+>>> bone = hip_phantom(3.0).head
 >>> top = np.flatnonzero(bone.face_centroids[:, 2] > 15)
 >>> pts = bone.points.copy()
 >>> v = bone.faces[top[0], 0]

@@ -427,7 +427,7 @@ def manifold_region(surface: Surface, mask: np.ndarray, *, mode: str = "auto",
     --------
     >>> import numpy as np
     >>> from cargen_fe.phantom import hip_phantom
-    >>> s = hip_phantom(3.0).femur
+    >>> s = hip_phantom(3.0).head
     >>> z = s.face_centroids[:, 2]
     >>> band = (z > 5) & (z < 15)
     >>> len(pinch_vertices(s, band)), len(pinch_vertices(s, manifold_region(s, band)))

@@ -337,7 +337,7 @@ def smooth_rim_cut(surface: Surface, mask: np.ndarray, smoothing: float = 2.0, *
     --------
     >>> import numpy as np
     >>> from cargen_fe.phantom import hip_phantom
-    >>> s = hip_phantom(2.0).femur
+    >>> s = hip_phantom(2.0).head
     >>> region = s.face_centroids[:, 0] > 8.0
     >>> cut = smooth_rim_cut(s, region, 3.0)
     >>> cut.surface.is_closed, abs(cut.area_after / cut.area_before - 1) < 0.01

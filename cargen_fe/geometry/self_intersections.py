@@ -25,8 +25,8 @@ pieces are only cut away.
   edge length;
 * reports the faces replaced and the distance to the input both ways.
 
-The arrangement is a global computation (1.7 s on the shared femur's 55,600 faces, 2.4 s on
-its pelvis's 69,466 on a busy 2-core machine) but runs only when intersections are there.
+The arrangement is a global computation (its cost on real bones: the docs,
+explanation/bone-repair) but runs only when intersections are there.
 
 Examples
 --------

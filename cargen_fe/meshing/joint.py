@@ -240,7 +240,7 @@ def mesh_joint(jc: JointCartilage, options: MeshOptions | None = None, *,
     >>> from cargen_fe.phantom import hip_phantom
     >>> from cargen_fe.cartilage.generate import generate_cartilage
     >>> ph = hip_phantom(4.0)
-    >>> mesh = mesh_joint(generate_cartilage(ph.femur, ph.pelvis))   # doctest: +SKIP
+    >>> mesh = mesh_joint(generate_cartilage(ph.head, ph.socket))   # doctest: +SKIP
     >>> [p.name for p in mesh.parts], mesh.passed                     # doctest: +SKIP
     (['femur_bone', 'femur_cart', 'pelvis_cart', 'pelvis_bone'], True)
     """
