@@ -1,4 +1,4 @@
-"""cargen_fe: joint cartilage (the hip, the shoulder, and the pelvis's gap layers) and FEBio
+"""cargen_fe: joint cartilage (the hip, the shoulder, and the gap layers beside a joint) and FEBio
 models from segmented bone surfaces.
 
 The public API, imported explicitly (the docs' architecture page,

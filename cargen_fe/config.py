@@ -3,7 +3,7 @@
 The cartilage parameters (:class:`~cargen_fe.cartilage.params.HipParams`) and the FEBio load
 case (:class:`~cargen_fe.febio.scenario.Scenario`) are both trees of small frozen dataclasses
 whose ``__post_init__`` checks their values. Everything that changes them goes through
-:func:`override` with dotted keys, ``{"femoral.delta": 4.5, "load.displacement": 0.5}``:
+:func:`override` with dotted keys, ``{"head.delta": 4.5, "load.displacement": 0.5}``:
 a TOML file given by the user (:func:`load_toml_overrides` flattens its tables to such keys),
 the ``--set SECTION.KEY=VALUE`` flags, and the CLI's named flags. :func:`to_toml` writes a
 tree back as TOML that reads back equal.
@@ -11,12 +11,12 @@ tree back as TOML that reads back equal.
 Examples
 --------
 >>> from cargen_fe.cartilage.params import CartilageParams
->>> override(CartilageParams(), {"femoral.delta": "4.5"}).head.delta
+>>> override(CartilageParams(), {"head.delta": "4.5"}).head.delta
 4.5
 
 A tree may name some sections otherwise in files and messages: its ``section_aliases``
-property maps those names to the fields (the cartilage parameters' ``femoral`` is their
-``head`` section); both names are accepted, the alias is written.
+property maps those names to the fields (the cartilage parameters' joint-named sections, the
+shoulder's ``humeral`` for its ``head``); both names are accepted, the alias is written.
 """
 
 from __future__ import annotations
@@ -258,7 +258,7 @@ def parse_assignment(text: str) -> tuple[str, str]:
     """``"SECTION.KEY=VALUE"`` -> ``("SECTION.KEY", "VALUE")`` (the ``--set`` syntax)."""
     key, sep, value = text.partition("=")
     if not sep or "." not in key or not key.strip() or not value.strip():
-        raise InputError(f"--set {text!r}: use SECTION.KEY=VALUE, e.g. femoral.delta=4.5")
+        raise InputError(f"--set {text!r}: use SECTION.KEY=VALUE, e.g. head.delta=4.5")
     return key.strip(), value.strip()
 
 

@@ -10,8 +10,8 @@ stages before it intact.
 Examples
 --------
 >>> from cargen_fe.pipeline import PipelineOptions, run_pipeline   # doctest: +SKIP
->>> result = run_pipeline(["femur.stl", "pelvis.stl"], "out", PipelineOptions())  # doctest: +SKIP
->>> result.stages["cartilage"].summary["femoral"]["coverage_area"]  # doctest: +SKIP
+>>> result = run_pipeline(["head.stl", "socket.stl"], "out", PipelineOptions())  # doctest: +SKIP
+>>> result.stages["cartilage"].value.head_measures.coverage_area  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -446,8 +446,8 @@ def run_pipeline(bones: BoneFiles, outdir: str | Path,
     Parameters
     ----------
     bones : mapping or sequence of path-like
-        The bone surface files: the head's and the socket's bone (``["femur.stl",
-        "pelvis.stl"]``), or by the joint's bone names or roles. A gap layer's secondary
+        The bone surface files: the head's and the socket's bone (``["head.stl",
+        "socket.stl"]``), or by the joint's bone names or roles. A gap layer's secondary
         bone (the hip's ``{"sacrum": ...}``) adds that layer: it and its bone are generated,
         meshed and put in the model, the layer tied to both bones, and that bone is driven
         instead (docs: tutorials/gap-layers).

@@ -7,8 +7,8 @@ run, written by the client) and the ``provenance.json`` of each finished stage (
 summary). A stage's figures are used only when the last run ran or skipped it (a stage after
 a failed one may hold an older run's outputs).
 
-The cartilage columns are named by the joint's cartilages (``femoral_coverage_mm2`` for a
-hip, ``humeral_coverage_mm2`` for a shoulder): a cohort of one joint has that joint's
+The cartilage columns are named by the joint's cartilages (``humeral_coverage_mm2`` for a
+shoulder): a cohort of one joint has that joint's
 columns, a cohort that mixes joints has each joint's (empty in the others' rows).
 
 Outliers: a subject's value of a measure is an outlier when it lies more than

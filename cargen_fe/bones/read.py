@@ -1,8 +1,8 @@
 """The bones of a model, read and cleaned: one value from the bone files to the cartilage.
 
 :func:`read_bones` reads and cleans every bone file of a model (:func:`cargen_fe.io.read_surface`)
-and returns a :class:`JointBones`: the bones by the names the joint gives them (``femur``,
-``pelvis``, ``sacrum``; ``humerus``, ``scapula``; ``primary``, ``secondary``), with the
+and returns a :class:`JointBones`: the bones by the names the joint gives them
+(:attr:`cargen_fe.joints.Joint.bones`; ``primary``, ``secondary`` for a gap layer), with the
 cleaning reports; :func:`~cargen_fe.bones.adapt.adapt_bones` returns the same value with the
 adaptation reports added.
 """

@@ -2,8 +2,8 @@
 
 Layout::
 
-    BONE.ply      each bone by the joint's name (femur.ply, pelvis.ply, [sacrum.ply]; the
-                  shoulder: humerus.ply, scapula.ply), cleaned and, when graded, adapted to
+    BONE.ply      each bone by the joint's name (the shoulder: humerus.ply, scapula.ply),
+                  cleaned and, when graded, adapted to
                   its joints (float64 PLY, mm)
     bones.json    the joint (or layer), the bones in order, inputs, cleaning reports, what the
                   adaptation did (per bone: faces in/out, distance to the segmented bone),
@@ -14,8 +14,8 @@ Layout::
 Examples
 --------
 >>> from cargen_fe.bones.store import bone_files   # doctest: +SKIP
->>> bone_files("out/0_bones")["femur"]                     # doctest: +SKIP
-PosixPath('out/0_bones/femur.ply')
+>>> bone_files("out/0_bones")["humerus"]                   # doctest: +SKIP
+PosixPath('out/0_bones/humerus.ply')
 """
 
 from __future__ import annotations

@@ -297,10 +297,10 @@ def generate_gap_cartilage(primary: Surface, secondary: Surface, layer: str = "s
     Parameters
     ----------
     primary : Surface
-        The bone the layer's base lies on (sacroiliac: the hemipelvis; pubic: the left
-        hemipelvis): cleaned, closed, in mm (see :func:`cargen_fe.io.read_surface`).
+        The bone the layer's base lies on (:attr:`~cargen_fe.joints.GapLayer.primary_label`):
+        cleaned, closed, in mm (see :func:`cargen_fe.io.read_surface`).
     secondary : Surface
-        The bone its top lies on (sacroiliac: the sacrum; pubic: the right hemipelvis).
+        The bone its top lies on (:attr:`~cargen_fe.joints.GapLayer.secondary_label`).
     layer : {"sacroiliac", "pubic"}
     params : GapParams or GapLayerParams, optional
         Default: the layer's defaults.

@@ -268,7 +268,7 @@ def generate_cartilage(head: Surface, socket: Surface, params: CartilageParams |
     Parameters
     ----------
     head, socket : Surface
-        The head's bone and the socket's bone (the hip: femur and hemipelvis), cleaned and
+        The head's bone and the socket's bone (:attr:`cargen_fe.joints.Joint.bones`), cleaned and
         closed, in mm (see :func:`cargen_fe.io.read_surface`).
     params : CartilageParams, optional
         Default: the joint's preset (distance filters from the joint space, the taper

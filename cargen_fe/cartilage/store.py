@@ -4,11 +4,11 @@ Layout (all written together, atomically: files are staged in a hidden folder an
 only when every one of them was written, ``measures.json`` last)::
 
     BONE.ply                              each bone (float64 PLY, mm), by the joint's names:
-                                          femur.ply, pelvis.ply (and sacrum.ply with the
-                                          sacroiliac layer); a gap layer on its own:
+                                          its head's and socket's bones (and a gap layer's
+                                          secondary bone); a gap layer on its own:
                                           primary.ply, secondary.ply
-    LAYER_cartilage.ply                   each layer's closed surface (femoral_cartilage.ply,
-                                          acetabular_cartilage.ply, sacroiliac_cartilage.ply)
+    LAYER_cartilage.ply                   each layer's closed surface, by the cartilage's or
+                                          the gap layer's name (humeral_cartilage.ply, ...)
     LAYER_base.ply, LAYER_top.ply         its bone-side and articulating (top) surfaces
     cartilage.npz                         exact arrays (the layout's name, bones, footprints,
                                           thickness, normals, gap layers' tops)
@@ -19,8 +19,8 @@ only when every one of them was written, ``measures.json`` last)::
 Examples
 --------
 >>> from cargen_fe.cartilage.store import layer_files   # doctest: +SKIP
->>> layer_files("femoral")
-('femoral_cartilage.ply', 'femoral_base.ply', 'femoral_top.ply')
+>>> layer_files("glenoid")
+('glenoid_cartilage.ply', 'glenoid_base.ply', 'glenoid_top.ply')
 """
 
 from __future__ import annotations

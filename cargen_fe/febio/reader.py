@@ -78,7 +78,7 @@ def read_feb_parts(path: str | os.PathLike[str]) -> list[Part]:
     --------
     >>> parts = read_feb_parts("model.feb")      # doctest: +SKIP
     >>> [p.name for p in parts]                  # doctest: +SKIP
-    ['femur_bone', 'femur_cart', 'pelvis_cart', 'pelvis_bone']
+    ['humerus_bone', 'humerus_cart', 'scapula_cart', 'scapula_bone']
     """
     p = Path(path)
     root = parse_feb(p)

@@ -4,12 +4,12 @@ What the sections say comes from the model's :class:`~cargen_fe.layout.Layout` (
 joint with a gap layer, a gap layer on its own); the generic pieces - templates, bulk
 arrays, the atomic validated write - are :mod:`cargen_fe.febio.blocks`'.
 
-Names in the file: parts as domains (``femur_bone``, ``femur_cart``, ...); surfaces
-``<part>_<surface>`` (``femur_cart_top``), node sets ``<part>_<set>`` (``femur_bone_fixed``);
+Names in the file: parts as domains (``<bone>_bone``, ``<bone>_cart``, ...); surfaces
+``<part>_<surface>`` (``<bone>_cart_top``), node sets ``<part>_<set>`` (``<bone>_bone_fixed``);
 materials ``bone`` and ``cartilage`` (the roles); surface pairs and contacts: each tie of the
-layout (``femur_tie``, ``pelvis_tie``, ``si_pelvis_tie``, ...) and ``joint`` (the sliding
-contact); load controllers ``ramp`` (the load), ``augment`` (the augmentation schedule, when
-the scenario has one) and ``seat`` (force control).
+layout (``<bone>_tie`` for each side, ``<layer>_<bone>_tie`` for a gap layer) and ``joint``
+(the sliding contact); load controllers ``ramp`` (the load), ``augment`` (the augmentation
+schedule, when the scenario has one) and ``seat`` (force control).
 
 The load case: the layout's held bone's ``fixed`` nodes get a prescribed displacement of 0
 (so FEBio reports their reaction force), the driven bone's ``load`` nodes move by the
@@ -244,7 +244,8 @@ def _rigid_bases(layout: Layout) -> str:
 
 
 def grip_name(layout: Layout) -> str:
-    """The rigid grip's material under force control of deformable bones (``pelvis_grip``)."""
+    """The rigid grip's material under force control of deformable bones (``<bone>_grip`` of
+    the driven bone)."""
     return f"{layout.loaded.bone}_grip"
 
 
@@ -414,7 +415,7 @@ def write_feb(parts: Sequence[Part], scenario: Scenario | None,
     --------
     >>> from cargen_fe.febio.writer import write_feb          # doctest: +SKIP
     >>> res = write_feb(parts, None, "out/model.feb")         # doctest: +SKIP
-    >>> res.logfiles["reaction femur_bone_fixed"]             # doctest: +SKIP
+    >>> res.logfiles["reaction scapula_bone_fixed"]           # doctest: +SKIP
     'model_reaction.txt'
     """
     t0 = time.perf_counter()

@@ -48,7 +48,7 @@ class LoadOptions(Record):
     vector : (3,) float or None
         A custom force on the head bone (one more phase after the cases).
     frame : str
-        The vector's frame: ``head`` (the head bone's, e.g. the femur's), ``socket`` or
+        The vector's frame: ``head`` (the head bone's), ``socket`` (the socket bone's) or
         ``scan``.
     units : {"bw", "N"}
         The vector's units (% body weight or newtons).

@@ -40,7 +40,7 @@ mesh.
 Examples
 --------
 >>> from cargen_fe.meshing.bone import mesh_bone   # doctest: +SKIP
->>> part = mesh_bone(bone, cartilage.footprint, "femur_bone")  # doctest: +SKIP
+>>> part = mesh_bone(bone, cartilage.footprint, "humerus_bone")  # doctest: +SKIP
 >>> part.surfaces["footprint"].shape                            # doctest: +SKIP
 """
 
@@ -423,7 +423,7 @@ def mesh_bone(bone: Surface, footprint: np.ndarray, name: str, role: str = "bone
     footprint : (f,) int
         Ids into ``bone.faces`` covered by the cartilage.
     name : str
-        Part name (for example ``"femur_bone"``).
+        Part name (``<bone>_bone``).
     role : str
         Material role.
     backend : {"tetgen", "ftetwild"}

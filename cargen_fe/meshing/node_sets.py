@@ -7,14 +7,15 @@ The rule for each bone comes from its joint's preset (:class:`cargen_fe.joints.S
     The bone's long axis is the first principal axis of its surface (area-weighted PCA of
     the face centroids). Its two ends are the extreme projections; the *far* end is the one
     on the other side of the centroid from the cartilage footprint (the distal cut of a
-    proximal-femur scan, opposite the head; the distal humerus). Every node (surface and
+    scan of a long bone's proximal end, opposite the head). Every node (surface and
     interior) within ``depth`` mm of that end along the axis is in the set: the cut face
-    and a thin slab behind it, as in the paper's "distal femur fixed in x, y, z".
+    and a thin slab behind it, as in the paper's distal fixation of the head's bone in x, y,
+    z.
 ``against_load`` (:func:`against_direction_nodes`)
     The nodes farthest from the joint *against* a direction ``d`` (the direction the bone is
     pushed toward the joint): every node whose height ``(x - c)·(-d)`` above the footprint
-    centroid ``c`` is within ``depth`` mm of the maximum - a slab at the top of the iliac
-    crest when a hemipelvis is pushed down onto the femur.
+    centroid ``c`` is within ``depth`` mm of the maximum - a slab at the far end of a socket
+    bone pushed onto the head.
 ``far_side`` (:func:`far_side_nodes`)
     The slab farthest from the joint along the line from the footprint centroid through the
     bone's centroid: the medial body of a scapula, far from the glenoid.

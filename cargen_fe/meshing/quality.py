@@ -452,7 +452,7 @@ def require_quality(report: QualityReport | Iterable[QualityReport]) -> None:
     """Raise :class:`~cargen_fe.errors.QualityError` when any report fails its gate.
 
     The message names the part, the metric, how many elements fail and where the worst one
-    is, for example ``femur_bone: 12 of 151234 elements min_dihedral >= 5 violated; worst
+    is, for example ``humerus_bone: 12 of 151234 elements min_dihedral >= 5 violated; worst
     element 8812 (min_dihedral = 1.9) at (-120.31, -30.02, -570.55) mm``.
     """
     reps = [report] if isinstance(report, QualityReport) else list(report)

@@ -21,7 +21,7 @@ Examples
 >>> from cargen_fe.febio.xplt import read_xplt
 >>> from cargen_fe.results.summary import summarise
 >>> s = summarise(read_xplt("model.xplt"))                  # doctest: +SKIP
->>> s.final.domain("femur_cart").vm_max                     # doctest: +SKIP
+>>> s.final.domain("humerus_cart").vm_max                   # doctest: +SKIP
 1.1273
 """
 

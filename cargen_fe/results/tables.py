@@ -4,7 +4,7 @@ The JSON is the whole summary (:meth:`ResultsSummary.to_dict`). The CSV is long 
 one quantity per row, so any state, region or quantity is one filter away::
 
     state,time,kind,region,quantity,value,unit
-    10,1,domain,femur_cart,von_mises_max,1.12733,MPa
+    10,1,domain,humerus_cart,von_mises_max,1.12733,MPa
 
 Both are written atomically (:mod:`cargen_fe._atomic`).
 """

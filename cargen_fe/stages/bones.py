@@ -55,16 +55,16 @@ def bones_stage(bones: BoneFiles, outdir: str | os.PathLike[str],
     """Read and clean a model's bones and adapt them to their joints: the bones of the model.
 
     With ``params.mode = "graded"`` each bone is remeshed to a size field set by its joints
-    (:func:`~cargen_fe.bones.adapt.adapt_bones`: the hip's femur to the hip joint, its pelvis
-    to the hip and, with a sacrum, the sacroiliac joint); with ``"full"`` the cleaned bones
+    (:func:`~cargen_fe.bones.adapt.adapt_bones`: each bone to every joint and gap layer it is
+    part of); with ``"full"`` the cleaned bones
     are kept as segmented. Written to ``outdir`` (see :mod:`cargen_fe.bones.store`) for the
     cartilage stage.
 
     Parameters
     ----------
     bones : mapping or sequence of path-like
-        The bone files by the joint's bone names or roles (``{"femur": ..., "pelvis": ...,
-        "sacrum": ...}``, ``{"head": ..., "socket": ...}``), or the head's and the socket's
+        The bone files by the joint's bone names or roles (``{"humerus": ..., "scapula":
+        ...}``, ``{"head": ..., "socket": ...}``), or the head's and the socket's
         bone in that order.
     outdir : path-like
         The bones folder.

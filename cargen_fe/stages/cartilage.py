@@ -78,8 +78,8 @@ def cartilage_stage(bones: BoneFiles, outdir: str | os.PathLike[str],
     The bones are used as given: in a run they are the bones stage's (``0_bones``, adapted
     to their joints by :func:`~cargen_fe.stages.bones.bones_stage`); the cleaned (and, under
     the cartilage, repaired) bones are written out and are *the* bones of the mesh stage.
-    A gap layer's secondary bone among ``bones`` (the hip's ``sacrum``) adds that layer (the
-    sacroiliac joint, on the repaired pelvis).
+    A gap layer's secondary bone among ``bones`` (the hip's ``sacrum``) adds that layer (on
+    the repaired primary bone).
 
     Parameters
     ----------

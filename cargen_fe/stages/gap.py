@@ -46,7 +46,8 @@ def gap_stage(primary: str | os.PathLike[str], secondary: str | os.PathLike[str]
     Parameters
     ----------
     primary, secondary : path-like
-        Sacroiliac: the hemipelvis and the sacrum; pubic: the left and the right hemipelvis.
+        The layer's bones (:attr:`~cargen_fe.joints.GapLayer.primary_label`,
+        :attr:`~cargen_fe.joints.GapLayer.secondary_label`).
     outdir : path-like
     options : GapOptions, optional
     progress : callable, optional
