@@ -1,206 +1,27 @@
-"""Published in-vivo joint contact forces as load cases, each with its sources.
+"""The load cases of every joint preset, and cases read from a TOML file.
 
-A :class:`LoadCase` is the force on the head (the femoral head), in % body weight, in the
-head bone's frame (:mod:`.long_bone`: x lateral, y anterior, z superior; right-side
-convention - a left bone's frame is mirrored, so the same components apply).
-
-The hip's cases (:data:`HIP_CASES`), and where each number comes from:
-
-* Bergmann et al. 2016, "Standardized Loads Acting in Hip Implants", PLoS ONE 11:e0155612:
-  10 subjects with instrumented implants (OrthoLoad "Hip Joint III"). Per-subject peak-phase
-  forces are in RWTHmediTEC/HipJointForceModel, ``data/OrthoLoad/Forces/H{1-10}{L,R}_{LW,OLS,
-  SU}.xml`` (``HJF_pBW``, the force on the femur in Bergmann's frame, right side; made by its
-  ``createOrthoLoadForceData.m``: level walking the mean over +-2.5 % of the cycle around
-  both force peaks, one-leg stance the median +-25 % of the plateau, standing up +-2.5 %
-  around the maximum). The components below are the means over the subjects, computed for
-  this project from those files (walking and one-leg stance 10 subjects, standing up 9).
-* Bergmann et al. 2001, "Hip contact forces and gait patterns from routine activities",
-  J Biomech 34:859 (abstract): the average patient's peak force walking at about 4 km/h
-  238 % BW, one-leg stance "slightly less", stair up 251 % BW, stair down 260 % BW.
-* Harris et al. 2012, J Orthop Res 30:1133 (abstract): the Bergmann 2001 instants they
-  loaded their FE hips with include heel strike while walking (233 % BW) and heel strike
-  descending stairs (261 % BW).
-* Bergmann et al. 1993, J Biomech 26:969 (abstract): "the direction of the peak force in the
-  frontal plane changed only slightly when the force magnitude was high" - the reason the
-  cases whose direction is not published here take the walking peak's direction; the same
-  abstract notes that "the component from ventral to dorsal increased at higher force
-  magnitudes", so their anterior-posterior component is the uncertain one.
-
-The hip angles of these instants are not in the data read for this project (the 2016
-peak-phase forces are averages over parts of the cycle, and the 2001 tables were not
-available), so no case carries them: the model applies the force with the femur as
-scanned (see :mod:`.joint_load`).
-
-Mid-stance and toe-off of walking have no case: their magnitudes and directions are in
-Bergmann et al. 2001's tables and on its data CD (HIP98), which were not available here. A
-user who has them adds them with a load file (:func:`read_load_cases`).
+A :class:`~.case.LoadCase` is the force on a joint's head at one instant, in % body weight
+(in-vivo data) or N (a cadaver study's load), in the frame of one of the joint's bones. The
+built-in cases are the joints' own, each with its sources: the hip's in :mod:`.hip_cases`
+(instrumented implants), the shoulder's in :mod:`.shoulder_cases`. A user who has other data
+adds cases with a load file (:func:`read_load_cases`).
 """
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import tomllib
 
 from ..errors import InputError
-from ..records import Record
+from .case import LoadCase
+from .hip_cases import HIP_CASES, WALKING_DIRECTION
+from .shoulder_cases import SHOULDER_CASES
 
 __all__ = ["LoadCase", "HIP_CASES", "SHOULDER_CASES", "load_cases", "get_load_case",
            "read_load_cases", "WALKING_DIRECTION"]
-
-
-@dataclass(frozen=True)
-class LoadCase(Record):
-    """One instant of an activity: the force on the head bone.
-
-    Attributes
-    ----------
-    name : str
-        The case's name on the command line (``walking-heel-strike``).
-    joint : str
-        The joint preset it is for.
-    activity : str
-        The activity and instant in words.
-    force : (3,) float
-        The force on the head, in ``units``, in the frame of the bone ``frame`` names
-        (lateral, anterior, superior).
-    magnitude_source : str
-        Where the magnitude comes from (paper, table or data file).
-    direction_source : str
-        Where the direction comes from.
-    hip_angles : (3,) float or None
-        Flexion, adduction, internal rotation (degrees) at the instant, where published;
-        None where not.
-    note : str
-        What is approximate about the case.
-    units : {"bw", "N"}
-        % body weight (the in-vivo data) or newtons (a cadaver study's applied load).
-    frame : {"head", "socket"}
-        The head bone's frame (the hip's femur: Bergmann's) or the socket bone's (the
-        shoulder's scapula: the glenoid frame).
-    """
-
-    name: str
-    joint: str
-    activity: str
-    force: tuple[float, float, float]
-    magnitude_source: str
-    direction_source: str
-    hip_angles: tuple[float, float, float] | None = None
-    note: str = ""
-    units: str = "bw"
-    frame: str = "head"
-
-    JSON_EXTRA = ("magnitude",)
-
-    def __post_init__(self) -> None:
-        if self.units not in ("bw", "N"):
-            raise InputError(f"load case {self.name!r}: units {self.units!r}, not 'bw' or 'N'")
-        if self.frame not in ("head", "socket"):
-            raise InputError(f"load case {self.name!r}: frame {self.frame!r}, not 'head' or "
-                             "'socket'")
-
-    @property
-    def magnitude(self) -> float:
-        """The resultant, in :attr:`units`."""
-        return float(np.linalg.norm(self.force))
-
-    @property
-    def per_body_weight(self) -> bool:
-        """The case is in % body weight (it needs the subject's body mass)."""
-        return self.units == "bw"
-
-    def force_n(self, body_weight_n: float | None) -> np.ndarray:
-        """The force in N (components in the case's frame), for a body weight in N (not
-        needed by a case in N)."""
-        f = np.asarray(self.force, dtype=np.float64)
-        if self.units == "N":
-            return f
-        if body_weight_n is None:
-            raise InputError(f"load case {self.name!r} is in % body weight: give the body "
-                             "mass")
-        return f * body_weight_n / 100.0
-
-    def describe(self) -> str:
-        """The force in words: ``233 % BW = (x, y, z) lateral, anterior, superior``."""
-        fx, fy, fz = self.force
-        u = "% BW" if self.units == "bw" else "N"
-        return (f"{self.magnitude:.0f} {u} = ({fx:g}, {fy:g}, {fz:g}) lateral, anterior, "
-                "superior")
-
-
-def _scaled(direction: tuple[float, float, float], magnitude: float
-            ) -> tuple[float, float, float]:
-    n = math.sqrt(sum(c * c for c in direction))
-    return tuple(round(c * magnitude / n, 2) for c in direction)  # type: ignore[return-value]
-
-
-_B2016 = ("Bergmann et al. 2016, PLoS ONE 11:e0155612 (OrthoLoad Hip Joint III); mean of the "
-          "subjects' peak-phase forces in RWTHmediTEC/HipJointForceModel "
-          "data/OrthoLoad/Forces/H*_{}.xml")
-#: The walking peak's direction (Bergmann 2016 level walking, the subjects' mean).
-WALKING_DIRECTION = (67.7, -23.6, -235.8)
-_SAME_DIR = ("the walking peak's direction (Bergmann 2016, level walking); Bergmann et al. "
-             "1993, J Biomech 26:969: the frontal-plane direction of high forces changes "
-             "only slightly between activities")
-
-HIP_CASES: tuple[LoadCase, ...] = (
-    LoadCase("walking", "hip", "level walking, the force peaks (+-2.5 % of the cycle around "
-             "both)", WALKING_DIRECTION, _B2016.format("LW") + " (10 subjects; 247 +- 20 % BW)",
-             _B2016.format("LW")),
-    LoadCase("walking-heel-strike", "hip", "level walking, heel strike",
-             _scaled(WALKING_DIRECTION, 233.0),
-             "Harris et al. 2012, J Orthop Res 30:1133, abstract: heel strike while walking, "
-             "233 % BW (from Bergmann et al. 2001)", _SAME_DIR,
-             note="the direction is the walking peaks' mean, not the heel-strike instant's"),
-    LoadCase("one-leg-stance", "hip", "standing on one leg, the plateau (median +-25 % of "
-             "the cycle)", (73.6, -15.0, -248.8),
-             _B2016.format("OLS") + " (10 subjects; 261 +- 29 % BW)", _B2016.format("OLS")),
-    LoadCase("stand-up", "hip", "standing up from a chair, the force maximum",
-             (86.1, -23.4, -194.5), _B2016.format("SU") + " (9 subjects; 215 +- 69 % BW)",
-             _B2016.format("SU"), note="the hip is flexed at this instant; the femur is not "
-             "posed"),
-    LoadCase("stairs-up", "hip", "walking up stairs, the force peak",
-             _scaled(WALKING_DIRECTION, 251.0),
-             "Bergmann et al. 2001, J Biomech 34:859, abstract: stair up 251 % BW",
-             _SAME_DIR, note="the direction is the walking peaks'"),
-    LoadCase("stairs-down", "hip", "walking down stairs, the force peak",
-             _scaled(WALKING_DIRECTION, 260.0),
-             "Bergmann et al. 2001, J Biomech 34:859, abstract: stair down 260 % BW",
-             _SAME_DIR, note="the direction is the walking peaks'"),
-    LoadCase("stairs-down-heel-strike", "hip", "walking down stairs, heel strike",
-             _scaled(WALKING_DIRECTION, 261.0),
-             "Harris et al. 2012, J Orthop Res 30:1133, abstract: heel strike descending "
-             "stairs, 261 % BW (from Bergmann et al. 2001)", _SAME_DIR,
-             note="the direction is the walking peaks'"),
-)
-
-_WARNER = ("Warner et al. 1998, J Shoulder Elbow Surg 7:381, abstract: contact patterns of "
-           "normal cadaver glenohumeral joints (Fuji film) under {} N of joint compressive "
-           "load, the humerus in 0, 45 and 90 deg of scapular-plane abduction")
-_WARNER_DIR = ("the glenoid's axis (a compressive load; Warner et al. 1998): the humeral head "
-               "pushed straight into the glenoid")
-_SHOULDER_NOTE = ("a cadaver study's applied load, not an in-vivo force: in-vivo glenohumeral "
-                  "forces reach 238 % BW in straight-arm abduction and flexion (Bergmann et "
-                  "al. 2011, J Biomech 44:1543, abstract); at the force peaks of one "
-                  "OrthoLoad subject (S8R, 2.4 kg in the hand) they lie 22 deg (abduction) "
-                  "and 35 deg (forward flexion) from the glenoid's axis (computed for this "
-                  "project from imihasan/customized-rmr-solver ExperimentalData/S8R)")
-
-#: The shoulder's cases (the glenohumeral joint), in the scapula's glenoid frame
-#: (:mod:`.shoulder`): the force the glenoid exerts on the humeral head (lateral).
-SHOULDER_CASES: tuple[LoadCase, ...] = (
-    LoadCase("compression-444", "shoulder", "glenohumeral compression, the higher cadaver "
-             "load", (444.0, 0.0, 0.0), _WARNER.format("222 and 444") + "; the higher",
-             _WARNER_DIR, note=_SHOULDER_NOTE, units="N", frame="socket"),
-    LoadCase("compression-222", "shoulder", "glenohumeral compression, the lower cadaver "
-             "load", (222.0, 0.0, 0.0), _WARNER.format("222 and 444") + "; the lower",
-             _WARNER_DIR, note=_SHOULDER_NOTE, units="N", frame="socket"),
-)
 
 
 def load_cases(joint: str | None = None, extra: tuple[LoadCase, ...] = ()
