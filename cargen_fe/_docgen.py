@@ -27,6 +27,8 @@ from contextlib import contextmanager
 from importlib import resources
 from typing import Any
 
+from .joints import JOINTS
+
 __all__ = ["HELP_COLUMNS", "help_text", "cli_parsers", "cli_reference", "docstring_attributes",
            "parameter_rows", "parameters_reference", "scenario_rows", "scenario_reference",
            "template_notes", "value_text", "PAGES", "generate"]
@@ -265,9 +267,10 @@ def parameters_reference() -> str:
              "(`cargen_fe._docgen.parameters_reference`; `tests/test_docgen.py` checks it "
              "against `dataclasses.fields`). Set a value with `--set SECTION.KEY=VALUE` or a "
              "`--params FILE` TOML holding only the values it changes "
-             "([how-to](../how-to/change-parameter.md)). The hip's cartilage sections are "
-             "`[femoral]` and `[acetabular]`, the shoulder's `[humeral]` and `[glenoid]` "
-             "(`head` and `socket` are accepted for either). *shoulder* and *paper* show the "
+             "([how-to](../how-to/change-parameter.md)). The joints' cartilage sections: "
+             + ", ".join(f"the {j.name}'s `[{j.head.cartilage}]` and `[{j.socket.cartilage}]`"
+                         for j in JOINTS.values())
+             + " (`head` and `socket` are accepted for any). *shoulder* and *paper* show the "
              "`--joint shoulder` and `--params paper` presets where they differ from the "
              "default.", ""]
     rows = parameter_rows()

@@ -51,7 +51,7 @@ def each_joint(side: str) -> str:
 
 def bone_names(sep: str = ", ", suffix: str = "") -> str:
     """Each preset's bones (and the secondary bones of the layers its model may hold), for
-    help texts: ``"femur.ply, pelvis.ply, [sacrum.ply] (hip); ..."`` with ``suffix=".ply"``.
+    help texts: ``"...; humerus.ply, scapula.ply (shoulder)"`` with ``suffix=".ply"``.
     """
     out = []
     for j in JOINTS.values():

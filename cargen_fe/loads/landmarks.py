@@ -242,8 +242,8 @@ def place_landmarks(marks: Landmarks, bones: Mapping[str, Surface],
                     tolerance: float = _ON_BONE) -> Landmarks:
     """Check the landmarks lie on the bones; apply RAS <-> LPS if that puts them there.
 
-    A file may hold landmarks of bones the model does not have (the other hemipelvis, the
-    sacrum): the convention that puts more surface landmarks within ``tolerance`` of the
+    A file may hold landmarks of bones the model does not have (the other side's, a
+    neighbour's): the convention that puts more surface landmarks within ``tolerance`` of the
     bones wins, and at least one must.
 
     Parameters

@@ -27,7 +27,7 @@ class Reference(Record):
         The peak and mean contact pressure: (low, high), or (mean - SD, mean + SD).
     area_mm2 : tuple of (float, float) or None
     area_share : float or None
-        Contact area as a share of the acetabular cartilage's area.
+        Contact area as a share of the socket's cartilage area.
     text : str
         The result as the paper states it.
     source : str
