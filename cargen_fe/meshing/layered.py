@@ -21,11 +21,8 @@ Cell types
     thinner than about 0.1 mm falls below 5 degrees of dihedral angle, so the blunted rim of
     a real cartilage fails the gate with tets but passes with wedges.
 
-Measured. Sphere shell (radius 24 mm, thickness 1 to 2 mm, 3 layers, 1.8 mm triangles):
-wedges min dihedral 54.1 degrees, min scaled Jacobian 0.93; tets 10.8 degrees, 0.19 (both
-pass, volume within 0.22 % of the analytic shell). Shared-hip femoral cartilage (rim 0.1 mm):
-wedges 27.9 degrees, 0.45, all pass; tets 20,116 of 109,764 below 5 degrees (worst 1.3): **use
-penta6** unless a tet-only solver path is required.
+Wedges pass the gate where tets of the same layers do not (measured in the docs,
+explanation/meshing): use ``penta6`` unless a tet-only solver path is required.
 
 The layer count is the same everywhere (conforming without transition elements), so the
 "at least 2 layers wherever the cartilage is thicker than a fraction of its maximum" rule is

@@ -1,9 +1,9 @@
 """Local improvement of a tetrahedral mesh after TetGen or fTetWild.
 
 TetGen's quality switch bounds the radius-edge ratio, which does not exclude slivers, and
-with ``-Y`` (surface kept) it cannot touch tets next to the boundary: on the shared femur a
-few hundred of 175k tets fail the default gate (scaled Jacobian < 0.1 or a dihedral angle
-below 5 degrees). :func:`improve_tets` repairs them locally, only around failing tets:
+with ``-Y`` (surface kept) it cannot touch tets next to the boundary, so a few of a real
+bone's tets fail the default gate (scaled Jacobian < 0.1 or a dihedral angle below 5
+degrees). :func:`improve_tets` repairs them locally, only around failing tets:
 
 * **vertex smoothing**: a free (interior) vertex of a bad tet moves to the best of a few
   candidate positions (towards the centroid of its neighbours, small steps along the axes
@@ -20,11 +20,8 @@ below 5 degrees). :func:`improve_tets` repairs them locally, only around failing
 Every operation is accepted only if it raises the minimum quality of the tets it replaces
 without adding to the number of them below the work threshold (or lowers that number
 without lowering the minimum), so the mesh never gets worse, stays conforming and keeps
-positive orientation. (Raising the minimum alone let a vertex move or an edge split push
-several neighbours below the gate: on the phantom femur with a 0.4 mm collar at 1.8 mm
-triangles the optimiser turned TetGen's 905 tets below the gate into 2017, in 81 s; with
-the count kept it leaves 684, in 40 s. On the shared hip's bones both pass, from 75 and
-137.) Surface
+positive orientation (raising the minimum alone lets a vertex move or an edge split push
+several neighbours below the gate; measured in the docs, explanation/meshing). Surface
 vertices never move. The quality driving the choices is ``q = min(scaled Jacobian,
 min sine of the dihedral angles / sin(70.53 deg))`` (1 for the regular tet, <= 0 inverted).
 """
