@@ -19,9 +19,8 @@ superior iliac spines and both pubic tubercles) cannot be built as it is from a 
    superior axis is the line from the tubercle to the spine, across the lateral axis, as in the
    anterior pelvic plane.
 
-On the three hips of the project's development data (the shared hip and VSD z001 left and
-right, supine CT), the frame's axes lie within 4-13 degrees of the scan's axes
-(``benchmarks/bench_loads.py``).
+How the frame's axes lie against the scan's and against landmark frames on real hips is
+measured in the loads tutorial (``benchmarks/bench_loads.py``).
 """
 
 from __future__ import annotations

@@ -19,10 +19,9 @@ cartilage's footprint):
 
 This is the glenoid frame the OrthoLoad shoulder data are given in ("Xg forward, Yg upward,
 Zg lateral", Bergmann et al. 2011, J Biomech 44:1543), in the project's axis order
-(lateral, anterior, superior). On RS001 the lateral axis lies 12.3 deg (left) and 8.7 deg
-(right) from the ISB scapula frame's lateral axis (Wu et al. 2005, J Biomech 38:981: root
-of the spine to the acromial angle) built from the specimen's landmarks
-(``tests/test_real_shoulder.py``).
+(lateral, anterior, superior). How far it lies from the ISB scapula frame (Wu et al. 2005,
+J Biomech 38:981: root of the spine to the acromial angle) built from a specimen's landmarks
+is measured in the shoulder tutorial (``tests/test_real_shoulder.py``).
 
 **Humerus** (:func:`humerus_frame`): origin the head's centre (a robust sphere fit of the
 humeral cartilage's footprint); *superior* the humerus's long axis (its principal axis,
@@ -55,7 +54,7 @@ __all__ = ["scapula_frame", "humerus_frame", "ROUND_GLENOID", "MIN_POSTERIOR", "
 #: as round (its long axis does not tell superior).
 ROUND_GLENOID = 1.15
 #: The scapula's surface centroid must lie at least this far (mm) posterior of the glenoid
-#: centre to tell the side (RS001: 5.9 mm left, 9.6 mm right).
+#: centre to tell the side (``details["posterior_offset_mm"]`` reports it).
 MIN_POSTERIOR = 2.0
 #: The humerus must reach at least this many head radii from the head's centre along its
 #: axis for a long axis.
