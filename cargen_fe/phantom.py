@@ -27,7 +27,7 @@ import numpy as np
 
 from .surface import Surface
 
-__all__ = ["HipPhantom", "hip_phantom", "revolve", "revolve_segments", "GapPhantom",
+__all__ = ["HipPhantom", "hip_phantom", "revolve", "revolve_segments", "sphere", "GapPhantom",
            "gap_phantom", "cap_plate", "sacrum_phantom", "ShoulderPhantom", "shoulder_phantom"]
 
 
@@ -88,6 +88,32 @@ def revolve_segments(segments: list[np.ndarray], h: float, name: str = "surface"
     corners between segments stay exact (a plate's rim edges)."""
     parts = [_resample(np.asarray(seg, dtype=np.float64), h) for seg in segments]
     return _revolve_sampled(np.vstack([parts[0], *(q[1:] for q in parts[1:])]), h, name)
+
+
+def sphere(radius: float, h: float, name: str = "sphere") -> Surface:
+    """A sphere about the origin, revolved from a half circle of 60 points
+    (:func:`revolve`).
+
+    Parameters
+    ----------
+    radius : float
+        mm.
+    h : float
+        Target edge length in mm.
+
+    Returns
+    -------
+    Surface
+        Closed and outward oriented, its poles on the z axis.
+
+    Examples
+    --------
+    >>> s = sphere(10.0, 2.0)
+    >>> s.is_closed, round(s.volume / (4 / 3 * np.pi * 1000), 2)
+    (True, 0.98)
+    """
+    t = np.linspace(0.0, np.pi, 60)
+    return revolve(np.c_[radius * np.sin(t), radius * np.cos(t)], h, name)
 
 
 def _revolve_sampled(prof: np.ndarray, h: float, name: str) -> Surface:

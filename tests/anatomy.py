@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cargen_fe.phantom import revolve
+from cargen_fe.phantom import revolve, sphere
 from cargen_fe.surface import Surface
 
 
@@ -36,11 +36,6 @@ def _place(s: Surface, axis: np.ndarray, origin: np.ndarray, scale=(1.0, 1.0, 1.
         k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
         rot = np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * (k @ k)
     return Surface(p @ rot.T + origin, s.faces, s.name)
-
-
-def sphere(r: float, h: float) -> Surface:
-    t = np.linspace(0, np.pi, 60)
-    return revolve(np.c_[r * np.sin(t), r * np.cos(t)], h)
 
 
 def cylinder(r: float, length: float, h: float) -> Surface:

@@ -36,7 +36,7 @@ from cargen_fe.loads.landmarks import (
     read_landmarks,
 )
 from cargen_fe.loads.long_bone import long_bone_frame
-from cargen_fe.phantom import revolve
+from cargen_fe.phantom import sphere
 
 ROT = rotation(5.0, -8.0, 12.0)
 
@@ -71,8 +71,7 @@ def test_fit_line_and_rays():
     line = fit_line(t * np.array([0.0, 0.6, 0.8]) + [1.0, 2.0, 3.0])
     assert abs(line.direction @ [0.0, 0.6, 0.8]) == pytest.approx(1.0)
     assert line.rms == pytest.approx(0.0, abs=1e-12)
-    ball = revolve(np.c_[10 * np.sin(np.linspace(0, np.pi, 40)),
-                         10 * np.cos(np.linspace(0, np.pi, 40))], 1.0)
+    ball = sphere(10.0, 1.0)
     d = distances_along(np.array([[0.0, 0.0, -30.0], [0.0, 0.0, 0.0], [50.0, 0, 0]]),
                         [0, 0, 1.0], ball)
     assert d.ahead[0] == pytest.approx(20.0, abs=0.05)   # the near side of the ball

@@ -18,9 +18,8 @@ refinement would have to split one of them is left as it is. Face ``i`` of the r
 Examples
 --------
 >>> import numpy as np
->>> from cargen_fe.phantom import revolve
->>> t = np.linspace(0, np.pi, 30)
->>> s = revolve(np.c_[10 * np.sin(t), 10 * np.cos(t)], 2.0)
+>>> from cargen_fe.phantom import sphere
+>>> s = sphere(10.0, 2.0)
 >>> r = split_long_edges(s, np.full(s.n_points, 1.0), s.face_centroids[:, 2] > 5)
 >>> r.surface.is_closed, r.surface.n_faces > s.n_faces
 (True, True)

@@ -141,10 +141,9 @@ def fill_holes(surface: Surface, mask: np.ndarray) -> np.ndarray:
 
     Examples
     --------
-    >>> from cargen_fe.phantom import revolve
     >>> import numpy as np
-    >>> t = np.linspace(0, np.pi, 40)
-    >>> ball = revolve(np.c_[10 * np.sin(t), 10 * np.cos(t)], 1.0)
+    >>> from cargen_fe.phantom import sphere
+    >>> ball = sphere(10.0, 1.0)
     >>> z = ball.face_centroids[:, 2]
     >>> ring = (z > 0) & (np.abs(z - 7) > 1)      # a cap with a ring-shaped hole
     >>> bool((fill_holes(ball, ring) == (z > 0)).all())

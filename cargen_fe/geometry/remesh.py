@@ -28,10 +28,9 @@ is refused. The result is not checked for self-intersections here (see
 Examples
 --------
 >>> import numpy as np
->>> from cargen_fe.phantom import revolve
->>> t = np.linspace(0, np.pi, 60)
->>> sphere = revolve(np.c_[10 * np.sin(t), 10 * np.cos(t)], 1.0)
->>> out, size, rep = remesh(sphere, np.full(sphere.n_points, 3.0))
+>>> from cargen_fe.phantom import sphere
+>>> ball = sphere(10.0, 1.0)
+>>> out, size, rep = remesh(ball, np.full(ball.n_points, 3.0))
 >>> out.is_closed, 2.0 < float(np.median(out.edge_lengths)) < 4.0
 (True, True)
 """
