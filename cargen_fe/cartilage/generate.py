@@ -28,7 +28,6 @@ a gap layer on its own (:func:`gap_layer_cartilage`).
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -318,20 +317,18 @@ def generate_cartilage(head: Surface, socket: Surface, params: CartilageParams |
                          "the joint space of the head's facing faces; it is not available "
                          f"with joint_space.sample = {pj.sample!r} (the {j.name}'s preset)")
     if pj.target_gap is not None:
-        t0 = time.perf_counter()
-        moved, translation, js = rest_position(
-            head, socket, pair.to_socket, pj.target_gap, pair.head_normals,
-            pair.socket_normals, reach=pj.reach, facing_angle=pj.facing_angle,
-            bandwidth=pj.bandwidth, valley_fraction=pj.valley_fraction,
-            touch_gap=pj.touch_gap)
-        log.info("%s translated by %s mm (%.3f mm) to a median joint space of %.3f mm",
-                 j.head.bone, np.round(translation, 3).tolist(),
-                 float(np.linalg.norm(translation)), js.median)
-        pair = BonePair(moved, socket, j, tm)
-        tm["rest position"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    min_gap = check_bone_overlap(pair)
-    tm["overlap check"] = time.perf_counter() - t0
+        with pair.timed("rest position"):
+            moved, translation, js = rest_position(
+                head, socket, pair.to_socket, pj.target_gap, pair.head_normals,
+                pair.socket_normals, reach=pj.reach, facing_angle=pj.facing_angle,
+                bandwidth=pj.bandwidth, valley_fraction=pj.valley_fraction,
+                touch_gap=pj.touch_gap)
+            log.info("%s translated by %s mm (%.3f mm) to a median joint space of %.3f mm",
+                     j.head.bone, np.round(translation, 3).tolist(),
+                     float(np.linalg.norm(translation)), js.median)
+            pair = BonePair(moved, socket, j, tm)
+    with pair.timed("overlap check"):
+        min_gap = check_bone_overlap(pair)
     repair: JointRepair | None = None
     for _ in range(REPAIR_ROUNDS):
         js = joint_space(pair, p)
@@ -346,10 +343,9 @@ def generate_cartilage(head: Surface, socket: Surface, params: CartilageParams |
         sc = side_cartilage(pair, j.socket, resolved, js)
         if not p.repair.enabled:
             break
-        t0 = time.perf_counter()
-        rep = repair_joint_bones(pair.head, pair.socket, hc.footprint, sc.footprint,
-                                 p.repair, known_clean=repair, names=j.bones)
-        tm["bone repair"] = tm.get("bone repair", 0.0) + time.perf_counter() - t0
+        with pair.timed("bone repair"):
+            rep = repair_joint_bones(pair.head, pair.socket, hc.footprint, sc.footprint,
+                                     p.repair, known_clean=repair, names=j.bones)
         if not rep.changed:
             repair = repair if repair is not None else rep
             break
@@ -370,25 +366,22 @@ def generate_cartilage(head: Surface, socket: Surface, params: CartilageParams |
     if p.rim.smooth:
         log.info("smooth rims ...")
         pair, hc, sc = smooth_rims(pair, hc, sc, resolved, js)
-    t0 = time.perf_counter()
-    log.info("cartilage-cartilage interface ...")
-    split = None
-    if p.thickness.model == "congruent":
-        centre, radius, _ = congruent_sphere(pair, resolved, js)
-        split = (centre, radius)
-    hc, sc, irep = resolve_interface(hc, sc, pair, p.interface, split)
-    tm["interface"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for c in (hc, sc):
-        # the bone under a footprint cut along its smooth rim was not checked as such
-        check_closed_surface(c, base_checked=p.repair.enabled and not p.rim.smooth)
-    tm["exact check"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    band = p.thickness.rim_width
-    mh = cartilage_measures(hc, rim_band=band, to_bone=pair.to_head)
-    ms = cartilage_measures(sc, rim_band=band, to_bone=pair.to_socket)
-    ca = contact_area(hc, sc, p.interface.contact_tolerance)
-    tm["measures"] = time.perf_counter() - t0
+    with pair.timed("interface"):
+        log.info("cartilage-cartilage interface ...")
+        split = None
+        if p.thickness.model == "congruent":
+            centre, radius, _ = congruent_sphere(pair, resolved, js)
+            split = (centre, radius)
+        hc, sc, irep = resolve_interface(hc, sc, pair, p.interface, split)
+    with pair.timed("exact check"):
+        for c in (hc, sc):
+            # the bone under a footprint cut along its smooth rim was not checked as such
+            check_closed_surface(c, base_checked=p.repair.enabled and not p.rim.smooth)
+    with pair.timed("measures"):
+        band = p.thickness.rim_width
+        mh = cartilage_measures(hc, rim_band=band, to_bone=pair.to_head)
+        ms = cartilage_measures(sc, rim_band=band, to_bone=pair.to_socket)
+        ca = contact_area(hc, sc, p.interface.contact_tolerance)
     return JointCartilage(
         joint_layout(j), {j.head.bone: pair.head, j.socket.bone: pair.socket},
         {hc.name: hc, sc.name: sc}, params=resolved, head_measures=mh, socket_measures=ms,

@@ -7,8 +7,9 @@ the region rules and thickness models of both sides share (the shoulder's head s
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, TypeVar
@@ -45,11 +46,17 @@ class BonePair:
     timings: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        t = time.perf_counter()
-        self.to_head = SurfaceDistance(self.head)
-        self.to_socket = SurfaceDistance(self.socket)
-        self.timings["distance trees"] = (self.timings.get("distance trees", 0.0)
-                                          + time.perf_counter() - t)
+        with self.timed("distance trees"):
+            self.to_head = SurfaceDistance(self.head)
+            self.to_socket = SurfaceDistance(self.socket)
+
+    @contextlib.contextmanager
+    def timed(self, step: str) -> Iterator[None]:
+        """Add the seconds the ``with`` block takes to ``timings[step]`` (a step may run more
+        than once; a block that raises adds nothing)."""
+        t0 = time.perf_counter()
+        yield
+        self.timings[step] = self.timings.get(step, 0.0) + time.perf_counter() - t0
 
     def key(self, bone: Surface) -> str:
         """``"head"`` or ``"socket"``: which of the two ``bone`` is."""

@@ -33,7 +33,6 @@ Widths are in mm (see :mod:`.params`). Each step that leaves nothing raises
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Callable
 from dataclasses import replace
 
@@ -70,11 +69,6 @@ __all__ = ["BonePair", "joint_space", "side_cartilage", "head_cartilage", "socke
            "distance_filter", "SHAPES", "congruent_sphere", "cartilage_on", "smooth_rims"]
 
 log = logging.getLogger(__name__)
-
-
-def _add(timings: dict[str, float], key: str, t0: float) -> None:
-    """Add the time since ``t0`` to ``timings[key]`` (steps may run more than once)."""
-    timings[key] = timings.get(key, 0.0) + time.perf_counter() - t0
 
 
 def _step_area(bone: Surface, mask: np.ndarray) -> float:
@@ -127,16 +121,13 @@ def joint_space(pair: BonePair, params: JointSpaceParams | CartilageParams | Non
         if params is not None:
             full = replace(full, joint_space=params)
     p = full.joint_space
-    t0 = time.perf_counter()
-    if p.sample == "socket_face":
-        js = face_joint_space(pair, full)
-    else:
-        js = estimate_joint_space(pair.gaps(pair.head, p.reach), pair.head.face_areas,
-                                  facing_angle=p.facing_angle, bandwidth=p.bandwidth,
-                                  valley_fraction=p.valley_fraction, touch_gap=p.touch_gap,
-                                  reach=p.reach, names=(pair.head.name, pair.socket.name))
-    _add(pair.timings, "joint space", t0)
-    return js
+    with pair.timed("joint space"):
+        if p.sample == "socket_face":
+            return face_joint_space(pair, full)
+        return estimate_joint_space(pair.gaps(pair.head, p.reach), pair.head.face_areas,
+                                    facing_angle=p.facing_angle, bandwidth=p.bandwidth,
+                                    valley_fraction=p.valley_fraction, touch_gap=p.touch_gap,
+                                    reach=p.reach, names=(pair.head.name, pair.socket.name))
 
 
 def _attached_region(bone: Surface, gaps: FacingGaps, delta: float, angle: float,
@@ -168,17 +159,16 @@ def _grow_on_curvature(pair: BonePair, region: np.ndarray, info: dict,
     """The head's step 2: grow the region over the head while the curvature allows it."""
     bone, p = pair.head, params.head
     info["initial_area"] = _step_area(bone, region)
-    t0 = time.perf_counter()
-    # curvature on the part of the bone the growth may reach
-    seed_pts = bone.points[region_vertices(bone, region)]
-    dnear, _ = cKDTree(seed_pts).query(bone.points, distance_upper_bound=p.growth_limit)
-    zv = np.flatnonzero(np.isfinite(dnear))
-    k1, k2 = principal_curvatures(bone, p.curvature_radius, vertices=zv)
-    kv = np.full(bone.n_points, np.nan)
-    kv[zv] = curvature_measure(k1, k2, p.curvature_measure)
-    kf = kv[bone.faces].mean(axis=1)
-    allowed = np.isfinite(kf) & (kf >= p.kappa_min) & (kf <= p.kappa_max)
-    _add(pair.timings, f"{pair.joint.head.cartilage}: curvature", t0)
+    with pair.timed(f"{pair.joint.head.cartilage}: curvature"):
+        # curvature on the part of the bone the growth may reach
+        seed_pts = bone.points[region_vertices(bone, region)]
+        dnear, _ = cKDTree(seed_pts).query(bone.points, distance_upper_bound=p.growth_limit)
+        zv = np.flatnonzero(np.isfinite(dnear))
+        k1, k2 = principal_curvatures(bone, p.curvature_radius, vertices=zv)
+        kv = np.full(bone.n_points, np.nan)
+        kv[zv] = curvature_measure(k1, k2, p.curvature_measure)
+        kf = kv[bone.faces].mean(axis=1)
+        allowed = np.isfinite(kf) & (kf >= p.kappa_min) & (kf <= p.kappa_max)
     grown = remove_ears(bone, grow(bone, region, allowed))
     info["grown_area"] = _step_area(bone, grown)
     info["head_curvature_median"] = float(np.nanmedian(kf[region]))
@@ -209,9 +199,8 @@ def _articular_sphere(pair: BonePair, region: np.ndarray, info: dict,
     it is where the bones face each other."""
     bone = pair.head
     info["initial_area"] = _step_area(bone, region)
-    t0 = time.perf_counter()
-    head = head_sphere(pair, params)
-    _add(pair.timings, f"{pair.joint.head.cartilage}: head sphere", t0)
+    with pair.timed(f"{pair.joint.head.cartilage}: head sphere"):
+        head = head_sphere(pair, params)
     info.update(head.info(bone.face_areas))
     source = region & head.region
     _check(source, pair.joint.head.cartilage, "head sphere",
@@ -227,9 +216,8 @@ def _socket_face(pair: BonePair, region: np.ndarray, info: dict, params: Cartila
     it is where the bones face each other."""
     bone = pair.socket
     info["region_area"] = _step_area(bone, region)
-    t0 = time.perf_counter()
-    face = socket_face(pair, params)
-    _add(pair.timings, f"{pair.joint.socket.cartilage}: face", t0)
+    with pair.timed(f"{pair.joint.socket.cartilage}: face"):
+        face = socket_face(pair, params)
     info["face_area"] = _step_area(bone, face)
     source = region & face
     if not source.any():  # the thickness models need a facing part; the face is one
@@ -321,13 +309,11 @@ def side_cartilage(pair: BonePair, side: str | Side, params: CartilageParams | N
     bone = pair.head if s.shape == "head" else pair.socket
     other = pair.other(bone)
     name = s.cartilage
-    tm = pair.timings
-    t0 = time.perf_counter()
-    delta = js.valley if p.delta is None else p.delta
-    region, info = _attached_region(bone, pair.gaps(bone, delta), delta, p.facing_angle,
-                                    p.trim_width, name, (bone.name, other.name))
-    info["delta"] = float(delta)
-    _add(tm, f"{name}: filter, trim", t0)
+    with pair.timed(f"{name}: filter, trim"):
+        delta = js.valley if p.delta is None else p.delta
+        region, info = _attached_region(bone, pair.gaps(bone, delta), delta, p.facing_angle,
+                                        p.trim_width, name, (bone.name, other.name))
+        info["delta"] = float(delta)
     faces, source = SHAPES[s.shape][p.region](pair, region, info, hp)
     faces = manifold_region(bone, faces)
     _check(faces, name, "manifold footprint", "no faces left after removing its pinches")
@@ -357,10 +343,10 @@ def cartilage_on(pair: BonePair, side: str | Side, faces: np.ndarray, source: np
     p = params.head if s.shape == "head" else params.socket
     bone = pair.head if s.shape == "head" else pair.socket
     name = s.cartilage
-    t0 = time.perf_counter()
-    verts, t, from_gap, directions, tinfo = _thickness(pair, s, faces, source, params, space)
-    info = {**(info or {}), **tinfo, "source_faces": np.flatnonzero(source)}
-    _add(pair.timings, f"{name}: thickness", t0)
+    with pair.timed(f"{name}: thickness"):
+        verts, t, from_gap, directions, tinfo = _thickness(pair, s, faces, source, params,
+                                                           space)
+        info = {**(info or {}), **tinfo, "source_faces": np.flatnonzero(source)}
     return Cartilage(name, bone, np.flatnonzero(faces), verts, directions, t, from_gap, p,
                      info)
 
@@ -395,15 +381,14 @@ def smooth_rims(pair: BonePair, head: Cartilage, socket: Cartilage,
     r = params.rim
     cuts = []
     for c in (head, socket):
-        t0 = time.perf_counter()
-        mask = np.zeros(c.bone.n_faces, dtype=bool)
-        mask[c.footprint] = True
-        try:
-            cut = smooth_rim_cut(c.bone, mask, r.smoothing, snap=r.snap)
-        except GeometryError as exc:
-            raise CartilageError(f"{c.name} cartilage: smooth rim: {exc} (rim.smooth = false "
-                                 "keeps the rim on whole bone triangles)") from None
-        _add(pair.timings, f"{c.name}: smooth rim", t0)
+        with pair.timed(f"{c.name}: smooth rim"):
+            mask = np.zeros(c.bone.n_faces, dtype=bool)
+            mask[c.footprint] = True
+            try:
+                cut = smooth_rim_cut(c.bone, mask, r.smoothing, snap=r.snap)
+            except GeometryError as exc:
+                raise CartilageError(f"{c.name} cartilage: smooth rim: {exc} (rim.smooth = "
+                                     "false keeps the rim on whole bone triangles)") from None
         cuts.append((c, mask, cut))
     new = BonePair(cuts[0][2].surface, cuts[1][2].surface, pair.joint, pair.timings)
     out = []
