@@ -46,9 +46,10 @@ from .regions import (
     region_vertices,
     rim_samples,
 )
+from .sizing import local_edge_length
 
 __all__ = ["RimCut", "RimSmoothness", "smooth_rim_cut", "rim_field", "smooth_field",
-           "area_above", "level_for_area", "rim_smoothness", "map_faces", "local_edge_length"]
+           "area_above", "level_for_area", "rim_smoothness", "map_faces"]
 
 #: Implicit heat steps of the smoothing (more steps: closer to a Gaussian).
 HEAT_STEPS = 4
@@ -233,15 +234,6 @@ def smooth_field(surface: Surface, phi: np.ndarray, free: np.ndarray,
         x = lu.solve(mass[lf] * x - coupling @ x_fixed)
     out[fi] = x
     return out
-
-
-def local_edge_length(surface: Surface) -> np.ndarray:
-    """(n,) float: the mean length of the edges at each vertex (mm)."""
-    e, ln = surface.edges, surface.edge_lengths
-    n = surface.n_points
-    tot = np.bincount(e.ravel(), weights=np.r_[ln, ln], minlength=n)
-    cnt = np.bincount(e.ravel(), minlength=n)
-    return tot / np.maximum(cnt, 1)
 
 
 # ----------------------------------------------------------------------------- the level

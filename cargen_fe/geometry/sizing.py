@@ -11,6 +11,8 @@ size field meshable:
 * :func:`limit_gradation` -- the size may grow by at most ``rate`` mm per mm along the
   surface (a multi-source Dijkstra), so neighbouring triangles differ little in size.
 
+:func:`local_edge_length` is the size a mesh has now: the mean edge at each vertex.
+
 Examples
 --------
 >>> import numpy as np
@@ -32,7 +34,16 @@ from scipy.sparse.csgraph import dijkstra
 from ..surface import Surface
 from .curvature import principal_curvatures
 
-__all__ = ["limit_gradation", "curvature_size", "wall_thickness"]
+__all__ = ["limit_gradation", "curvature_size", "wall_thickness", "local_edge_length"]
+
+
+def local_edge_length(surface: Surface) -> np.ndarray:
+    """(n,) float: the mean length of the edges at each vertex (mm)."""
+    e, ln = surface.edges, surface.edge_lengths
+    n = surface.n_points
+    tot = np.bincount(e.ravel(), weights=np.r_[ln, ln], minlength=n)
+    cnt = np.bincount(e.ravel(), minlength=n)
+    return tot / np.maximum(cnt, 1)
 
 
 def limit_gradation(surface: Surface, size: np.ndarray, rate: float) -> np.ndarray:

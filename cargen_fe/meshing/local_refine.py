@@ -30,7 +30,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..geometry.refine import split_long_edges
-from ..geometry.sizing import wall_thickness
+from ..geometry.sizing import local_edge_length, wall_thickness
 from ..records import Record
 from ..surface import Surface
 
@@ -68,13 +68,6 @@ class RefineReport(Record):
         return (f"{self.splits} surface edges split near {self.failing_tets} tets below the "
                 f"gate ({self.faces_before} -> {self.faces_after} faces; walls down to "
                 f"{self.thinnest_wall:.2f} mm, edges to {self.shortest_target:.2f} mm)")
-
-
-def _mean_edge(surface: Surface) -> np.ndarray:
-    """(n,) float: mean length of the edges at each vertex."""
-    adj = surface.vertex_adjacency
-    deg = np.diff(adj.indptr)
-    return np.asarray(adj.sum(axis=1)).ravel() / np.maximum(deg, 1)
 
 
 def _longest_edges(x: np.ndarray) -> np.ndarray:
@@ -143,7 +136,7 @@ def refine_near_failures(surface: Surface, guard: np.ndarray | None, nodes: np.n
     thick = wall_thickness(surface, vertices=verts)
     floor = FLOOR * float(np.median(surface.edge_lengths))
     size = np.full(surface.n_points, np.inf)
-    size[verts] = np.maximum(np.minimum(WALL_RATIO * thick, EDGE_FRACTION * _mean_edge(
+    size[verts] = np.maximum(np.minimum(WALL_RATIO * thick, EDGE_FRACTION * local_edge_length(
         surface)[verts]), floor)
     r = split_long_edges(surface, size, near)
     if not r.splits:
