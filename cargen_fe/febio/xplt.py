@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -540,6 +540,23 @@ class _Reader:
             self._warned.add(cid)
             logger.warning("%s: skipping unknown chunk 0x%08x in %s", self.path.name, cid, where)
 
+    def fields(self, buf, a: int, b: int, where: str, spec: Mapping[int, tuple[str, str, str]],
+               values: dict[str, Any], skip: tuple[int, ...] = ()) -> dict[str, Any]:
+        """Read the scalar leaves of a header chunk ``buf[a:b]`` into ``values``.
+
+        ``spec`` maps a leaf's id to ``(key, kind, what)``: the key it is stored under, the
+        reader's method that reads it (``"u32"``, ``"i32"``, ``"f32"``, ``"string"``) and
+        its name in messages. Leaves in ``skip`` are passed over, any other is unknown.
+        Returns ``values``, updated.
+        """
+        for cid, p, q in self.chunks(buf, a, b, where):
+            if cid in spec:
+                key, kind, what = spec[cid]
+                values[key] = getattr(self, kind)(buf, p, q, what)
+            elif cid not in skip:
+                self.unknown(cid, where)
+        return values
+
     # --- scalar leaves ---
     def u32(self, buf, a: int, b: int, what: str) -> int:
         if b - a < 4:
@@ -625,25 +642,26 @@ def _records(r: _Reader, buf, a: int, b: int, rec_id: int, width: int, count: in
 # --- sections ----------------------------------------------------------------------------
 
 
+# The scalar leaves of each header: id -> (key, reader, name in messages) (_Reader.fields).
+_HEADER_FIELDS = {HDR_VERSION: ("version", "u32", "header version"),
+                  HDR_COMPRESSION: ("compression", "u32", "header compression"),
+                  HDR_SOFTWARE: ("software", "string", "header software"),
+                  HDR_UNITS: ("units", "string", "header units"),
+                  HDR_AUTHOR: ("author", "string", "header author")}
+_NODE_FIELDS = {NODE_SIZE: ("n", "i32", "node count"), NODE_DIM: ("dim", "i32", "node dimension")}
+_DOMAIN_FIELDS = {DOM_ELEM_TYPE: ("etype", "i32", "domain element type"),
+                  DOM_PART_ID: ("part_id", "i32", "domain part id"),
+                  DOM_ELEMS: ("count", "i32", "domain element count"),
+                  DOM_NAME: ("name", "string", "domain name")}
+
+
 def _read_root(r: _Reader, buf, a: int, b: int) -> tuple[dict, list[DictItem]]:
     header: dict = {"version": None, "compression": 0, "software": "", "units": "",
                     "author": ""}
     items: list[DictItem] = []
     for cid, p, q in r.chunks(buf, a, b, "root section"):
         if cid == HEADER:
-            for hid, hp, hq in r.chunks(buf, p, q, "header"):
-                if hid == HDR_VERSION:
-                    header["version"] = r.u32(buf, hp, hq, "header version")
-                elif hid == HDR_COMPRESSION:
-                    header["compression"] = r.u32(buf, hp, hq, "header compression")
-                elif hid == HDR_SOFTWARE:
-                    header["software"] = r.string(buf, hp, hq, "header software")
-                elif hid == HDR_UNITS:
-                    header["units"] = r.string(buf, hp, hq, "header units")
-                elif hid == HDR_AUTHOR:
-                    header["author"] = r.string(buf, hp, hq, "header author")
-                else:
-                    r.unknown(hid, "header")
+            r.fields(buf, p, q, "header", _HEADER_FIELDS, header)
             ver = header["version"]
             if ver is None:
                 raise r.fail("plot file header has no version")
@@ -764,19 +782,14 @@ def _read_mesh(r: _Reader, buf, a: int, b: int) -> PlotMesh:
 
 
 def _read_nodes(r: _Reader, buf, a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
-    n, dim = 0, 3
+    hdr: dict[str, Any] = {"n": 0, "dim": 3}
     ids = np.zeros(0, dtype=np.int64)
     xyz = np.zeros((0, 3), dtype=np.float64)
     for cid, p, q in r.chunks(buf, a, b, "node section"):
         if cid == NODE_HEADER:
-            for hid, hp, hq in r.chunks(buf, p, q, "node header"):
-                if hid == NODE_SIZE:
-                    n = r.i32(buf, hp, hq, "node count")
-                elif hid == NODE_DIM:
-                    dim = r.i32(buf, hp, hq, "node dimension")
-                elif hid != NODE_NAME:
-                    r.unknown(hid, "node header")
+            r.fields(buf, p, q, "node header", _NODE_FIELDS, hdr, skip=(NODE_NAME,))
         elif cid == NODE_COORDS:
+            n, dim = hdr["n"], hdr["dim"]
             if n <= 0 or dim <= 0:
                 raise r.fail("node coordinates before a valid node header")
             if q - p != 4 * n * (dim + 1):
@@ -797,23 +810,14 @@ def _read_nodes(r: _Reader, buf, a: int, b: int) -> tuple[np.ndarray, np.ndarray
 
 
 def _read_domain(r: _Reader, buf, a: int, b: int, index: int, n_nodes: int) -> PlotDomain:
-    etype, part_id, count, name = -1, 0, None, ""
+    hdr: dict[str, Any] = {"etype": -1, "part_id": 0, "count": None, "name": ""}
     conn = np.zeros((0, 0), dtype=np.int64)
     ids = np.zeros(0, dtype=np.int64)
     for cid, p, q in r.chunks(buf, a, b, f"domain {index + 1}"):
         if cid == DOMAIN_HDR:
-            for hid, hp, hq in r.chunks(buf, p, q, f"domain {index + 1} header"):
-                if hid == DOM_ELEM_TYPE:
-                    etype = r.i32(buf, hp, hq, "domain element type")
-                elif hid == DOM_PART_ID:
-                    part_id = r.i32(buf, hp, hq, "domain part id")
-                elif hid == DOM_ELEMS:
-                    count = r.i32(buf, hp, hq, "domain element count")
-                elif hid == DOM_NAME:
-                    name = r.string(buf, hp, hq, "domain name")
-                else:
-                    r.unknown(hid, "domain header")
+            r.fields(buf, p, q, f"domain {index + 1} header", _DOMAIN_FIELDS, hdr)
         elif cid == DOM_ELEM_LIST:
+            etype, count, name = hdr["etype"], hdr["count"], hdr["name"]
             if etype not in ELEMENT_TYPES:
                 raise r.fail(f"domain {name or index + 1}: unknown element type code {etype}")
             k = ELEMENT_TYPES[etype][1]
@@ -822,6 +826,7 @@ def _read_domain(r: _Reader, buf, a: int, b: int, index: int, n_nodes: int) -> P
             conn = recs[:, 1:].astype(np.int64)
         else:
             r.unknown(cid, f"domain {index + 1}")
+    etype, part_id, name = hdr["etype"], hdr["part_id"], hdr["name"]
     if etype not in ELEMENT_TYPES:
         raise r.fail(f"domain {index + 1} has no (known) element type")
     if conn.size == 0:
@@ -840,24 +845,19 @@ _FACETSET_IDS = {"hdr": FACETSET_HDR, "list": FACETSET_LIST, "rec": FACET, "id":
 
 def _read_surface(r: _Reader, buf, a: int, b: int, ids: Mapping[str, int],
                   index: int) -> PlotSurface:
-    sid, count, name, max_nodes = index + 1, None, "", 0
+    spec = {ids["id"]: ("sid", "i32", "surface id"),
+            ids["count"]: ("count", "i32", "surface face count"),
+            ids["name"]: ("name", "string", "surface name"),
+            ids["max"]: ("max_nodes", "i32", "surface max facet nodes")}
+    hdr: dict[str, Any] = {"sid": index + 1, "count": None, "name": "", "max_nodes": 0}
     faces = np.zeros((0, 0), dtype=np.int64)
     fids = np.zeros(0, dtype=np.int64)
     nper = np.zeros(0, dtype=np.int64)
     for cid, p, q in r.chunks(buf, a, b, f"surface {index + 1}"):
         if cid == ids["hdr"]:
-            for hid, hp, hq in r.chunks(buf, p, q, f"surface {index + 1} header"):
-                if hid == ids["id"]:
-                    sid = r.i32(buf, hp, hq, "surface id")
-                elif hid == ids["count"]:
-                    count = r.i32(buf, hp, hq, "surface face count")
-                elif hid == ids["name"]:
-                    name = r.string(buf, hp, hq, "surface name")
-                elif hid == ids["max"]:
-                    max_nodes = r.i32(buf, hp, hq, "surface max facet nodes")
-                else:
-                    r.unknown(hid, "surface header")
+            r.fields(buf, p, q, f"surface {index + 1} header", spec, hdr)
         elif cid == ids["list"]:
+            count, name, max_nodes = hdr["count"], hdr["name"], hdr["max_nodes"]
             if max_nodes <= 0:
                 raise r.fail(f"surface {name or index + 1}: face list before a header with "
                              f"the facet size")
@@ -870,6 +870,7 @@ def _read_surface(r: _Reader, buf, a: int, b: int, ids: Mapping[str, int],
                 faces[np.arange(max_nodes)[None, :] >= nper[:, None]] = -1
         else:
             r.unknown(cid, f"surface {index + 1}")
+    sid, name, max_nodes = hdr["sid"], hdr["name"], hdr["max_nodes"]
     if faces.size == 0:
         faces = np.zeros((0, max(max_nodes, 3)), dtype=np.int64)
     return PlotSurface(name=name or f"surface{index + 1}", surface_id=int(sid),
@@ -900,19 +901,15 @@ def _read_sets(r: _Reader, buf, a: int, b: int, set_id: int, hdr_id: int, name_i
 
 def _read_state(r: _Reader, buf, a: int, b: int, index: int, items: Mapping[str, list],
                 mesh: PlotMesh) -> PlotState:
-    time, status = float("nan"), 0
     data: dict[str, dict] = {k: {} for k in ("global", "node", "domain", "surface", "edge")}
     flags = None
     where = f"state {index}"
+    spec = {STATE_HDR_TIME: ("time", "f32", f"{where} time"),
+            STATE_STATUS: ("status", "i32", f"{where} status")}
+    hdr: dict[str, Any] = {"time": float("nan"), "status": 0}
     for cid, p, q in r.chunks(buf, a, b, where):
         if cid == STATE_HEADER:
-            for hid, hp, hq in r.chunks(buf, p, q, f"{where} header"):
-                if hid == STATE_HDR_TIME:
-                    time = r.f32(buf, hp, hq, f"{where} time")
-                elif hid == STATE_STATUS:
-                    status = r.i32(buf, hp, hq, f"{where} status")
-                elif hid != STATE_HDR_ID:
-                    r.unknown(hid, f"{where} header")
+            r.fields(buf, p, q, f"{where} header", spec, hdr, skip=(STATE_HDR_ID,))
         elif cid == STATE_DATA:
             for did, dp, dq in r.chunks(buf, p, q, f"{where} data"):
                 region = _DATA_REGIONS.get(did)
@@ -935,7 +932,8 @@ def _read_state(r: _Reader, buf, a: int, b: int, index: int, items: Mapping[str,
     def nested(d: dict) -> Mapping[str, Mapping[str, np.ndarray]]:
         return MappingProxyType({n: MappingProxyType(v) for n, v in d.items()})
 
-    return PlotState(time=time, status=status, global_data=MappingProxyType(data["global"]),
+    return PlotState(time=hdr["time"], status=hdr["status"],
+                     global_data=MappingProxyType(data["global"]),
                      node_data=MappingProxyType(data["node"]),
                      element_data=nested(data["domain"]), face_data=nested(data["surface"]),
                      edge_data=nested(data["edge"]), element_status=flags)
