@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import GeometryError
 from ..surface import Surface
-from .triangles import triangle_angles
+from .triangles import triangle_min_angles
 
 __all__ = ["LevelCut", "level_cut"]
 
@@ -70,10 +70,6 @@ class LevelCut:
     def added_vertices(self) -> int:
         """Vertices made on the crossed edges."""
         return int(np.count_nonzero(self.crossing))
-
-
-def _min_angles(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    return triangle_angles(points, faces).min(axis=1)
 
 
 def _normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -144,7 +140,7 @@ def _snap_round(surface: Surface, pts: np.ndarray, phi: np.ndarray, frozen: np.n
     moved[vert] = new
     fa = f[around]
     n0, n1 = _normals(pts, fa), _normals(moved, fa)
-    ang0, ang1 = _min_angles(pts, fa), _min_angles(moved, fa)
+    ang0, ang1 = triangle_min_angles(pts, fa), triangle_min_angles(moved, fa)
     bad = ((np.einsum("ij,ij->i", n0, n1) < np.cos(np.radians(max_turn)))
            | (ang1 < np.minimum(ang0, min_angle)))
     refused = np.zeros(len(phi), dtype=bool)
@@ -185,10 +181,10 @@ def _split(surface: Surface, pts: np.ndarray, phi: np.ndarray
         tri = np.c_[v, p, q]
         qa = (np.c_[p, b, c], np.c_[p, c, q])
         qb = (np.c_[p, b, q], np.c_[b, c, q])
-        score_a = np.minimum(_min_angles(new_pts, qa[0]),
-                             _min_angles(new_pts, qa[1]))
-        score_b = np.minimum(_min_angles(new_pts, qb[0]),
-                             _min_angles(new_pts, qb[1]))
+        score_a = np.minimum(triangle_min_angles(new_pts, qa[0]),
+                             triangle_min_angles(new_pts, qa[1]))
+        score_b = np.minimum(triangle_min_angles(new_pts, qb[0]),
+                             triangle_min_angles(new_pts, qb[1]))
         use_a = score_a >= score_b
         q1, q2 = qb[0].copy(), qb[1].copy()
         q1[use_a], q2[use_a] = qa[0][use_a], qa[1][use_a]

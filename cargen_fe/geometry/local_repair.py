@@ -56,7 +56,7 @@ from ..records import Record
 from ..surface import Surface
 from .exact import confirm_pairs
 from .intersect import intersecting_pairs
-from .triangles import triangle_angles
+from .triangles import triangle_angles, triangle_min_angles
 
 __all__ = ["LocalRepairReport", "repair_zone", "zone_pairs"]
 
@@ -282,7 +282,7 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
     in_zone[zone] = True
     min_angle = np.full(surface.n_faces, 180.0)
     if len(check):
-        min_angle[check] = triangle_angles(pts, faces[check]).min(axis=1)
+        min_angle[check] = triangle_min_angles(pts, faces[check])
 
     def moved_faces() -> np.ndarray:
         mv = np.any(pts != surface.points, axis=1)
@@ -303,7 +303,7 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
         mf = moved_faces()
         mf = mf[in_zone[mf]]
         if len(mf):
-            min_angle[mf] = triangle_angles(pts, faces[mf]).min(axis=1)
+            min_angle[mf] = triangle_min_angles(pts, faces[mf])
         ids = np.union1d(check, mf)
         if not len(ids):
             return ids, 180.0
