@@ -20,7 +20,13 @@ from .errors import InputError
 from .geometry.triangles import triangle_angles
 from .records import Record
 from .surface import Surface
-from .topology import boundary_half_edges, half_edges, unique_edges, unique_triangles
+from .topology import (
+    boundary_half_edges,
+    drop_unused,
+    half_edges,
+    unique_edges,
+    unique_triangles,
+)
 
 __all__ = ["CleanReport", "clean_surface"]
 
@@ -83,8 +89,9 @@ def _drop_bad_faces(faces: np.ndarray) -> tuple[np.ndarray, int, int]:
 
 
 def _compact(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    used, inv = np.unique(faces, return_inverse=True)
-    return points[used], inv.reshape(-1, 3), len(points) - len(used)
+    """The used points and the faces on them, and how many points were dropped."""
+    kept, faces, _ = drop_unused(points, faces)
+    return kept, faces, len(points) - len(kept)
 
 
 def _boundary_loops(faces: np.ndarray) -> list[np.ndarray]:

@@ -33,6 +33,7 @@ __all__ = [
     "edge_keys",
     "unique_edges",
     "boundary_half_edges",
+    "drop_unused",
     "triangle_keys",
     "unique_triangles",
     "match_triangles",
@@ -197,6 +198,31 @@ def boundary_half_edges(faces: np.ndarray, n: int) -> np.ndarray:
     (the face on the left), in half-edge order (see :func:`half_edges`)."""
     _, inv, cnt = unique_edges(faces, n)
     return half_edges(faces)[cnt[inv] == 1]
+
+
+def drop_unused(points: np.ndarray, cells: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points some cell uses, in their order, and the cells renumbered onto them.
+
+    Parameters
+    ----------
+    points : (n, d) array
+    cells : (k, c) int
+        Indices into ``points`` (triangles, tets, any cells).
+
+    Returns
+    -------
+    points : (m, d) array
+        The used points, in increasing index order.
+    cells : (k, c) int64
+    remap : (n,) int64
+        The new index of each input point, -1 for a dropped one.
+    """
+    used = np.zeros(len(points), dtype=bool)
+    used[np.asarray(cells).ravel()] = True
+    remap = np.full(len(points), -1, dtype=np.int64)
+    remap[used] = np.arange(int(used.sum()))
+    return points[used], remap[cells], remap
 
 
 def unique_triangles(tris: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -36,7 +36,7 @@ from ..layout import Layout
 from ..part import Part
 from ..records import Record
 from ..surface import Surface
-from ..topology import boundary_faces
+from ..topology import boundary_faces, drop_unused
 from .cases import LoadCase
 from .frame import Frame
 from .hemipelvis import hemipelvis_frame, socket_opening
@@ -81,10 +81,8 @@ def check_body_mass(kg: Any, where: str = "") -> float:
 def part_surface(part: Part) -> Surface:
     """The outer surface of a volumetric part (its boundary triangles)."""
     faces, _ = boundary_faces(part.cells, part.cell_type, part.n_points, quads="split")
-    used = np.unique(faces)
-    remap = np.full(part.n_points, -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    return Surface(part.points[used], remap[faces], name=part.name)
+    points, faces, _ = drop_unused(part.points, faces)
+    return Surface(points, faces, name=part.name)
 
 
 @dataclass(frozen=True)

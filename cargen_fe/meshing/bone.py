@@ -58,7 +58,7 @@ from ..geometry.regions import face_rings
 from ..geometry.surface_repair import RepairReport, repair_surface
 from ..part import Part
 from ..surface import Surface
-from ..topology import boundary_faces, match_triangles
+from ..topology import boundary_faces, drop_unused, match_triangles
 from .cavity import CavityReport, remesh_cavities
 from .ftetwild_backend import FtetwildOptions
 from .ftetwild_backend import tetrahedralize as ftetwild_tetrahedralize
@@ -130,14 +130,6 @@ def _q_bad(th: QualityThresholds) -> float:
     # aim a little above the gate, but never at an unreachable target (a strict gate would
     # make every tet "bad" and the optimiser crawl): TetGen meshes reach about 0.12-0.2
     return min(1.2 * max(lim), 0.25)
-
-
-def _compact(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    used = np.zeros(len(points), dtype=bool)
-    used[tets.ravel()] = True
-    remap = np.full(len(points), -1, dtype=np.int64)
-    remap[used] = np.arange(int(used.sum()))
-    return points[used], remap[tets], remap
 
 
 def _check_footprint(label: str, fp_tris: np.ndarray, tets: np.ndarray, n: int) -> None:
@@ -358,7 +350,7 @@ def mesh_bone_detailed(bone: Surface, footprint: np.ndarray, name: str, role: st
         seconds["improve"] = time.perf_counter() - t2
     else:
         raise MeshingError(f"{name}: unknown backend {backend!r} (tetgen or ftetwild)")
-    nodes, tets, remap = _compact(nodes, tets)
+    nodes, tets, remap = drop_unused(nodes, tets)
     if backend == "tetgen":
         fp_tris = remap[locked]
         if np.any(fp_tris < 0):

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..records import Record
 from ..surface import Surface
+from ..topology import drop_unused
 from ._child import as_mesh, tetrahedralize_in_child
 
 __all__ = ["FtetwildOptions", "tetrahedralize"]
@@ -107,11 +108,7 @@ def tetrahedralize(surface: Surface, *, name: str | None = None,
     nodes, tets, flipped = tetrahedralize_in_child(
         _run_ftetwild, surface.points, surface.faces, opts.to_dict(), label=label,
         tool="fTetWild", timeout=timeout, isolate=isolate)
-    used = np.unique(tets)
-    if len(used) < len(nodes):
-        remap = np.full(len(nodes), -1, dtype=np.int64)
-        remap[used] = np.arange(len(used))
-        nodes, tets = nodes[used], remap[tets]
+    nodes, tets, _ = drop_unused(nodes, tets)
     log.info("%s: fTetWild: %d nodes, %d tets (%d reoriented)", label, len(nodes), len(tets),
              flipped)
     return nodes, tets

@@ -22,7 +22,7 @@ from ..errors import ResultsError
 from ..febio.xplt import PlotFile, PlotSurface
 from ..render import prepare_vtk_env, render_backend
 from ..surface import Surface
-from ..topology import boundary_faces
+from ..topology import boundary_faces, drop_unused
 from .contact import nodal_pressure
 from .summary import is_cartilage, von_mises
 
@@ -104,14 +104,11 @@ def _pv_domain(plot, domain, vm, state, path):
     if dom.cell_type not in _VTK_CELL:
         raise ResultsError(f"cannot draw element type {dom.cell_type} of domain {domain}")
     x = _deformed(plot, state)
-    used = np.unique(dom.cells)
-    remap = np.full(plot.mesh.n_nodes, -1, dtype=np.int64)
-    remap[used] = np.arange(used.size)
-    conn = remap[dom.cells]
+    points, conn, _ = drop_unused(x, dom.cells)
     k, c = conn.shape
     cells = np.concatenate([np.full((k, 1), c, np.int64), conn], axis=1).ravel()
     grid = pyvista.UnstructuredGrid(cells, np.full(k, _VTK_CELL[dom.cell_type], np.uint8),
-                                    x[used])
+                                    points)
     grid.cell_data["von Mises (MPa)"] = vm
     _pv_render(grid, "von Mises (MPa)", _title(domain, "von Mises stress", plot, state),
                "von Mises stress (MPa)", path, _clim(vm))
