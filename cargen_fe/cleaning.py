@@ -17,7 +17,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import InputError
-from .geometry.triangles import triangle_angles
+from .geometry.triangles import corner_normals, triangle_angles
 from .records import Record
 from .surface import Surface
 from .topology import (
@@ -162,10 +162,6 @@ def _flip_caps(points: np.ndarray, faces: np.ndarray, ang: np.ndarray, max_angle
     m = len(f)
     n = len(points)
 
-    def _normal(t: np.ndarray) -> np.ndarray:
-        p = points[t]
-        return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-
     for _ in range(rounds):
         cap = np.flatnonzero(ang.max(axis=1) > max_angle)
         if len(cap) == 0:
@@ -197,9 +193,10 @@ def _flip_caps(points: np.ndarray, faces: np.ndarray, ang: np.ndarray, max_angle
         a1, a2 = triangle_angles(points, t_new1), triangle_angles(points, t_new2)
         old_min = np.minimum(ang[f1].min(axis=1), ang[f2].min(axis=1))
         new_min = np.minimum(a1.min(axis=1), a2.min(axis=1))
-        n_old = _normal(f[f1]) + _normal(f[f2])  # flips must not fold the surface
-        ok_orient = (np.einsum("ij,ij->i", _normal(t_new1), n_old) > 0) & (
-            np.einsum("ij,ij->i", _normal(t_new2), n_old) > 0)
+        # flips must not fold the surface
+        n_old = corner_normals(points[f[f1]]) + corner_normals(points[f[f2]])
+        ok_orient = (np.einsum("ij,ij->i", corner_normals(points[t_new1]), n_old) > 0) & (
+            np.einsum("ij,ij->i", corner_normals(points[t_new2]), n_old) > 0)
         ok = (~exists) & (new_min > old_min + 1e-9) & ok_orient & (c != d)
         idx = np.flatnonzero(ok)
         # an independent set: each face in at most one flip (worst first; caps are few)
@@ -245,8 +242,7 @@ def _largest_piece(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, i
     if ncomp == 1:
         return faces, 0, 0
     lab = vlab[faces[:, 0]]
-    p = points[faces]
-    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    area = 0.5 * np.linalg.norm(corner_normals(points[faces]), axis=1)
     comp_area = np.bincount(lab, weights=area, minlength=ncomp)
     keep = int(np.argmax(comp_area))
     mask = lab == keep

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import GeometryError
 from ..surface import Surface
-from .triangles import triangle_min_angles
+from .triangles import corner_normals, triangle_min_angles
 
 __all__ = ["LevelCut", "level_cut"]
 
@@ -73,8 +73,8 @@ class LevelCut:
 
 
 def _normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    t = points[faces]
-    c = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    """(m, 3) float: unit normals of the faces (zero for degenerate ones)."""
+    c = corner_normals(points[faces])
     n = np.linalg.norm(c, axis=1, keepdims=True)
     return np.divide(c, n, out=np.zeros_like(c), where=n > 0)
 

@@ -56,7 +56,7 @@ from ..records import Record
 from ..surface import Surface
 from .exact import confirm_pairs
 from .intersect import intersecting_pairs
-from .triangles import triangle_angles, triangle_min_angles
+from .triangles import corner_normals, triangle_angles, triangle_min_angles
 
 __all__ = ["LocalRepairReport", "repair_zone", "zone_pairs"]
 
@@ -138,11 +138,6 @@ def _around(points: np.ndarray, faces: np.ndarray, seeds: np.ndarray, radius: fl
     d, _ = tree.query(points, distance_upper_bound=radius)
     near = np.isfinite(d)
     return np.flatnonzero(near[faces].any(axis=1))
-
-
-def _normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
-    p = points[tris]
-    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
 
 
 def zone_pairs(points: np.ndarray, faces: np.ndarray, zone: np.ndarray) -> np.ndarray:
@@ -324,7 +319,7 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
         """(fan clear of intersections and flips, its smallest angle) at v's position."""
         fan = fans.fan(v)
         angle = float(triangle_angles(pts, faces[fan]).min())
-        if np.any(_normals(pts, faces[fan]) @ ref <= 0):
+        if np.any(corner_normals(pts[faces[fan]]) @ ref <= 0):
             return False, angle
         return not len(_pairs_with(pts, faces, local, fan)), angle
 
@@ -335,7 +330,7 @@ def repair_zone(surface: Surface, zone_faces: np.ndarray, *, sliver_angle: float
             return False
         start = pts[v].copy()
         around = np.unique(np.concatenate([fans.fan(int(u)) for u in ring]))
-        n = _normals(pts, faces[around])
+        n = corner_normals(pts[faces[around]])
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
         ref = n.sum(axis=0)
         ref /= max(float(np.linalg.norm(ref)), 1e-300)

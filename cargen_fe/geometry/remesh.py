@@ -46,7 +46,7 @@ from ..errors import GeometryError
 from ..records import Record
 from ..surface import Surface
 from ..topology import edge_adjacency, edge_keys, half_edges
-from .triangles import corner_min_angles
+from .triangles import corner_min_angles, corner_normals
 
 __all__ = ["Projector", "RemeshReport", "remesh", "surface_deviation"]
 
@@ -99,11 +99,6 @@ def _gather(starts: np.ndarray, fids: np.ndarray, verts: np.ndarray
     owner = np.repeat(np.arange(len(verts)), cnt)
     off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
     return owner, fids[np.repeat(starts[verts], cnt) + off]
-
-
-def _normals(x: np.ndarray) -> np.ndarray:
-    """(k, 3) unnormalised normals of triangles given as corner coordinates (k, 3, 3)."""
-    return np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
 
 
 def _cos(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -206,7 +201,7 @@ class _State:
         self.counts = {"splits": 0, "collapses": 0, "flips": 0}
 
     def face_normals(self, faces: np.ndarray) -> np.ndarray:
-        return _normals(self.p[faces])
+        return corner_normals(self.p[faces])
 
 
 def _split(st: _State, proj: Projector) -> int:
@@ -251,7 +246,7 @@ def _collapse_ok(st: _State, ea: np.ndarray, eb: np.ndarray, f1: np.ndarray, f2:
     x_old = st.p[old]
     x_new = x_old.copy()
     x_new[moved] = np.repeat(target[own], 3, axis=0).reshape(-1, 3, 3)[moved]
-    n_old, n_new = _normals(x_old), _normals(x_new)
+    n_old, n_new = corner_normals(x_old), corner_normals(x_new)
     ang_old, ang_new = corner_min_angles(x_old), corner_min_angles(x_new)
     worst_old = np.minimum(corner_min_angles(st.p[st.f[f1]]), corner_min_angles(st.p[st.f[f2]]))
     np.minimum.at(worst_old, own, ang_old)
@@ -379,8 +374,8 @@ def _flip(st: _State, by_angle: bool = False) -> int:
     a, b, c, d = e.a[cand], e.b[cand], e.c[cand], e.d[cand]
     o1, o2 = st.p[np.c_[a, b, c]], st.p[np.c_[b, a, d]]
     t1, t2 = np.c_[c, a, d], np.c_[c, d, b]
-    n1, n2 = _normals(o1), _normals(o2)
-    m1, m2 = _normals(st.p[t1]), _normals(st.p[t2])
+    n1, n2 = corner_normals(o1), corner_normals(o2)
+    m1, m2 = corner_normals(st.p[t1]), corner_normals(st.p[t2])
     ang_old = np.minimum(corner_min_angles(o1), corner_min_angles(o2))
     ang_new = np.minimum(corner_min_angles(st.p[t1]), corner_min_angles(st.p[t2]))
     flat = (_cos(m1, n1 + n2) > 0.5) & (_cos(m2, n1 + n2) > 0.5) & (_cos(m1, m2) > 0.7) & (
@@ -433,7 +428,7 @@ def _relax(st: _State, proj: Projector, step: float = 0.5) -> None:
     c[back] = st.p[back]
     hh[back] = st.h[back]
     for _ in range(4):
-        bad = _cos(_normals(c[st.f]), nf) < 0.5
+        bad = _cos(corner_normals(c[st.f]), nf) < 0.5
         if not bad.any():
             break
         v = np.unique(st.f[bad])

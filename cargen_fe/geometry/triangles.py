@@ -1,4 +1,4 @@
-"""Triangle shape: interior angles, the one home of this primitive.
+"""Triangle shape: interior angles and normals, the one home of these primitives.
 
 Angles are ``atan2(|u x v|, u . v)``: accurate near 0 and 180 degrees, and 0 for a
 zero-length edge.
@@ -15,7 +15,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["corner_angles", "triangle_angles", "triangle_min_angles", "corner_min_angles"]
+__all__ = ["corner_angles", "triangle_angles", "triangle_min_angles", "corner_min_angles",
+           "corner_normals"]
+
+
+def corner_normals(x: np.ndarray) -> np.ndarray:
+    """(k, 3) float: the normals of triangles given by their corners (k, 3, 3), not
+    normalised (their length is twice the triangle's area; right-hand rule of the corners'
+    order)."""
+    return np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
 
 
 def corner_angles(x: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.triangles import corner_normals
 from ..joints import get_joint
 from ..layout import Layout
 from ..part import Part
@@ -168,7 +169,6 @@ def prepare_load(parts: Mapping[str, Part] | Sequence[Part], layout: Layout,
     by = dict(parts) if isinstance(parts, Mapping) else {p.name: p for p in parts}
     sc = by[get_joint(layout.joint).socket.cart_part]
     tri = sc.points[sc.surfaces["top"]]
-    area = float(0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
-                                      axis=1).sum())
+    area = float(0.5 * np.linalg.norm(corner_normals(tri), axis=1).sum())
     return PreparedLoad(load=jl, seat=seat, socket_cartilage_area=area,
                         values=jl.scenario_values(seat.seat_mm))
