@@ -186,7 +186,8 @@ class Joint:
     frames : tuple of (str, str)
         How the anatomical frames of the head's and the socket's bone are found, from their
         shape and from landmarks (:data:`cargen_fe.loads.joint_load.FRAME_RULES`): the
-        frames the load cases of the joint are given in.
+        frames the load cases of the joint are given in (empty: the joint has no frames, so
+        no load cases).
     landmarks : tuple of (str, tuple of str)
         The landmark labels the joint's frames use, each with its synonyms (normalised:
         upper case, letters and digits), read by :func:`cargen_fe.loads.landmarks.canonical`.
@@ -200,7 +201,7 @@ class Joint:
     scenario: str
     gap_layers: tuple[GapLayer, ...] = ()
     description: str = ""
-    frames: tuple[str, str] = ("long_bone", "hemipelvis")
+    frames: tuple[str, str] = ("", "")
     landmarks: tuple[tuple[str, tuple[str, ...]], ...] = ()
     inner_landmarks: tuple[str, ...] = ()
 
@@ -320,6 +321,7 @@ HIP = Joint(
     socket=Side("pelvis", "acetabular", "socket", "loaded", "against_load", "hemipelvis"),
     scenario="hip_stance.toml", gap_layers=(SACROILIAC, PUBIC),
     description="femoral head in the acetabulum (femur + hemipelvis)",
+    frames=("femur", "hemipelvis"),
     # the labels of the RWTH hip tools (RWTHmediTEC/HipJointForceModel's OrthoLoad landmark
     # files) and of the VSD manual landmarks (Fischer et al. 2019/2020), with synonyms:
     # HJC femoral head centre, P1 femoral mid-line at the neck axis and P2 intercondylar

@@ -19,6 +19,7 @@ from cargen_fe.joints import HIP
 from cargen_fe.layout import joint_layout
 from cargen_fe.loads.cases import HIP_CASES, get_load_case, read_load_cases
 from cargen_fe.loads.frame import Frame, socket_opening
+from cargen_fe.loads.hip_femur import long_bone_frame
 from cargen_fe.loads.hip_frames import femur_landmark_frame, pelvis_landmark_frame
 from cargen_fe.loads.hip_pelvis import hemipelvis_frame
 from cargen_fe.loads.joint_load import (
@@ -31,7 +32,6 @@ from cargen_fe.loads.joint_load import (
     seat_distance,
 )
 from cargen_fe.loads.landmarks import canonical, place_landmarks, read_landmarks
-from cargen_fe.loads.long_bone import long_bone_frame
 from cargen_fe.phantom import sphere
 
 ROT = rotation(5.0, -8.0, 12.0)

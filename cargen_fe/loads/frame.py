@@ -27,8 +27,9 @@ from ..errors import GeometryError
 from ..geometry.fitting import unit
 from ..geometry.sphere import fit_sphere
 from ..records import Record
+from ..surface import Surface
 
-__all__ = ["Frame", "AXES", "axis_angles", "socket_opening"]
+__all__ = ["Frame", "AXES", "axis_angles", "socket_opening", "area_centroid", "principal_axis"]
 
 #: The frame's axes in order (x, y, z).
 AXES = ("lateral", "anterior", "superior")
@@ -156,3 +157,27 @@ def socket_opening(socket_points: np.ndarray) -> tuple[np.ndarray, np.ndarray, f
     fit = fit_sphere(socket_points)
     opening = unit(fit.centre - np.asarray(socket_points, dtype=np.float64).mean(axis=0))
     return fit.centre, opening, fit.radius, fit.sigma
+
+
+def area_centroid(bone: Surface) -> np.ndarray:
+    """(3,) float: the centroid of the bone's surface (its faces' centroids weighted by
+    area)."""
+    a = bone.face_areas
+    return (bone.face_centroids * a[:, None]).sum(axis=0) / a.sum()
+
+
+def principal_axis(bone: Surface, towards: np.ndarray) -> np.ndarray:
+    """The bone's longest principal axis (area-weighted over its faces), turned so that it
+    points from the bone's centroid towards ``towards`` (the head's centre).
+
+    Returns
+    -------
+    (3,) float
+        A unit vector.
+    """
+    cen, area = bone.face_centroids, bone.face_areas
+    mean = area_centroid(bone)
+    x = cen - mean
+    _, vecs = np.linalg.eigh((x * area[:, None]).T @ x)
+    axis = vecs[:, -1]
+    return axis if (np.asarray(towards) - mean) @ axis > 0 else -axis

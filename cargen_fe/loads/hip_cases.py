@@ -1,7 +1,7 @@
 """The hip's load cases: published in-vivo hip contact forces, each with its sources.
 
 Each :class:`~.case.LoadCase` is the force on the femoral head, in % body weight, in the
-femur's frame (:mod:`.long_bone`: x lateral, y anterior, z superior; right-side convention -
+femur's frame (:mod:`.hip_femur`: x lateral, y anterior, z superior; right-side convention -
 a left bone's frame is mirrored, so the same components apply). Where each number of
 :data:`HIP_CASES` comes from:
 

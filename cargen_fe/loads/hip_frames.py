@@ -32,9 +32,9 @@ from ..geometry.fitting import unit
 from ..surface import Surface
 from .frame import Frame
 from .frame_rules import FrameRule
+from .hip_femur import long_bone_frame
 from .hip_pelvis import hemipelvis_frame
 from .landmarks import Landmarks, missing_landmarks
-from .long_bone import long_bone_frame
 
 __all__ = ["femur_landmark_frame", "pelvis_landmark_frame", "FEMUR_SETS", "PELVIS_SETS",
            "RULES"]
@@ -165,6 +165,6 @@ def _pelvis_landmarks(marks: Landmarks, shape: Frame) -> Frame | None:
 
 #: The hip's frame rules by name (:attr:`cargen_fe.joints.Joint.frames`).
 RULES = {
-    "long_bone": FrameRule(_femur_shape, _femur_landmarks, _sets(FEMUR_SETS)),
+    "femur": FrameRule(_femur_shape, _femur_landmarks, _sets(FEMUR_SETS)),
     "hemipelvis": FrameRule(hemipelvis_frame, _pelvis_landmarks, _sets(PELVIS_SETS)),
 }

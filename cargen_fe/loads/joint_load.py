@@ -108,8 +108,8 @@ FRAME_RULES: dict[str, FrameRule] = {**hip_frames.RULES, **shoulder.RULES}
 
 def _rule(name: str, joint: Joint) -> FrameRule:
     if name not in FRAME_RULES:
-        raise InputError(f"the {joint.name}'s frames ({name}) are not implemented yet; "
-                         "its load cases cannot be applied")
+        raise InputError(f"the {joint.name}'s frames ({name or 'none'}) are not "
+                         "implemented; its load cases cannot be applied")
     return FRAME_RULES[name]
 
 

@@ -41,9 +41,8 @@ from ..errors import GeometryError, InputError
 from ..geometry.fitting import unit
 from ..geometry.sphere import fit_sphere
 from ..surface import Surface
-from .frame import Frame
+from .frame import Frame, area_centroid, principal_axis
 from .frame_rules import FrameRule
-from .long_bone import area_centroid, principal_axis
 
 log = logging.getLogger(__name__)
 

@@ -42,10 +42,9 @@ from ..errors import GeometryError, InputError
 from ..geometry.fitting import fit_line, unit
 from ..geometry.sphere import fit_sphere
 from ..surface import Surface
-from .frame import Frame
+from .frame import Frame, principal_axis
 
-__all__ = ["long_bone_frame", "ShaftProfile", "shaft_profile", "principal_axis",
-           "area_centroid", "MIN_SHAFT"]
+__all__ = ["long_bone_frame", "ShaftProfile", "shaft_profile", "MIN_SHAFT"]
 
 #: Shaft (mm) below the trochanters that :func:`long_bone_frame` needs for the shaft axis.
 MIN_SHAFT = 25.0
@@ -153,30 +152,6 @@ def _neck_axis(bone: Surface, centre: np.ndarray, radius: float) -> np.ndarray:
 
 def _perp(v: np.ndarray, z: np.ndarray) -> np.ndarray:
     return unit(v - (v @ z) * z)
-
-
-def area_centroid(bone: Surface) -> np.ndarray:
-    """(3,) float: the centroid of the bone's surface (its faces' centroids weighted by
-    area)."""
-    a = bone.face_areas
-    return (bone.face_centroids * a[:, None]).sum(axis=0) / a.sum()
-
-
-def principal_axis(bone: Surface, towards: np.ndarray) -> np.ndarray:
-    """The bone's longest principal axis (area-weighted over its faces), turned so that it
-    points from the bone's centroid towards ``towards`` (the head's centre).
-
-    Returns
-    -------
-    (3,) float
-        A unit vector.
-    """
-    cen, area = bone.face_centroids, bone.face_areas
-    mean = area_centroid(bone)
-    x = cen - mean
-    _, vecs = np.linalg.eigh((x * area[:, None]).T @ x)
-    axis = vecs[:, -1]
-    return axis if (np.asarray(towards) - mean) @ axis > 0 else -axis
 
 
 def long_bone_frame(bone: Surface, head_points: np.ndarray, *,
