@@ -14,12 +14,12 @@ own are the same code.
 
 Examples
 --------
->>> from cargen_fe.joints import HIP
->>> lay = joint_layout(HIP)
+>>> from cargen_fe.joints import SHOULDER
+>>> lay = joint_layout(SHOULDER)
 >>> lay.parts
-('femur_bone', 'femur_cart', 'pelvis_cart', 'pelvis_bone')
+('humerus_bone', 'humerus_cart', 'scapula_cart', 'scapula_bone')
 >>> [t.name for t in lay.ties], lay.sliding
-(['femur_tie', 'pelvis_tie'], ('femur_cart', 'pelvis_cart'))
+(['humerus_tie', 'scapula_tie'], ('humerus_cart', 'scapula_cart'))
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class BoneSpec:
 class LayerSpec:
     """A layer of the model: a joint cartilage (``kind`` head or socket) or a gap layer."""
 
-    name: str  # the cartilage ("femoral") or the gap layer ("sacroiliac")
+    name: str  # the cartilage's name (Side.cartilage) or the gap layer's
     part: str
     bone: str  # the bone its base lies on
     kind: str  # "head", "socket" or "gap"

@@ -2,7 +2,7 @@
 
 A segmentation's triangles follow the scanner (0.5-2.4 mm everywhere), but a joint model needs
 small elements only where the cartilages meet: bone is 1400 times stiffer than cartilage,
-and nothing of interest happens in the femoral shaft or the iliac wing. :func:`adapt_bones`
+and nothing of interest happens in a bone's shaft or its far end. :func:`adapt_bones`
 therefore remeshes both cleaned bones *before* the cartilage is generated, so the cartilage,
 its footprint (the bone faces under it) and the volumetric mesh all work on the same adapted
 bone, and the tied surfaces still coincide exactly.
@@ -127,7 +127,7 @@ def bone_size_field(bone: Surface, distance: np.ndarray | Sequence[np.ndarray],
     bone : Surface
     distance : (n,) float, or a sequence of them
         Distance of each vertex to the other bone (mm); one array per joint when the bone
-        has several (the pelvis: the hip and the sacroiliac joint). The size is the
+        has several (a socket bone with a gap layer: the joint and the layer). The size is the
         smallest the joints ask for.
     params : BoneMeshParams
     d_min : float or sequence of float, optional
@@ -255,8 +255,8 @@ def adapt_bones(bones: JointBones, params: BoneMeshParams,
     decides).
 
     Each bone is adapted to every joint it is part of, each with its own closest approach,
-    measured on the bones as segmented (the hip's pelvis: the hip joint and, with the sacrum,
-    the sacroiliac joint).
+    measured on the bones as segmented (a socket bone with a gap layer: the joint and the
+    layer).
 
     A bone that cannot be adapted (its remeshed surface cannot be cleared of
     self-intersections, or it is not edge-manifold) is kept as segmented, with a warning and

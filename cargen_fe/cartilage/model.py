@@ -23,7 +23,7 @@ class Cartilage:
     Parameters
     ----------
     name : str
-        ``"femoral"`` or ``"acetabular"``.
+        The cartilage's name (:attr:`cargen_fe.joints.Side.cartilage`) or the gap layer's.
     bone : Surface
         The cleaned primary bone (the cartilage's base lies exactly on it).
     footprint : (f,) int

@@ -15,7 +15,7 @@ Examples
 >>> info.final_time, info.plot_file.name                    # doctest: +SKIP
 (1.0, 'model.xplt')
 >>> [c.primary for c in info.contacts if c.articulating]    # doctest: +SKIP
-['femur_cart_top']
+['scapula_cart_top']
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Readers for FEBio's text outputs: logfile data files and the main ``.log``.
 
 A logfile data file (declared in the .feb's ``<Output><logfile>``, for example
-``<element_data data="effective stress;sx" file="m_stress.txt" elem_set="femur_cart"/>``)
+``<element_data data="effective stress;sx" file="m_stress.txt" elem_set="humerus_cart"/>``)
 holds one block per output step::
 
     *Step  = 1

@@ -3,8 +3,8 @@
 A :class:`Scenario` is a frozen tree of small dataclasses whose defaults are the stance of
 the paper (Moshfeghifar et al. 2021): bone and cartilage elastic, bone-cartilage tied,
 cartilage-cartilage frictionless sliding with augmented Lagrangian, the held bone fixed far
-from the joint, the driven bone pushed 1 mm toward it, quasi-static (the hip: the distal
-femur held, the pelvis pushed). Each joint starts from its template
+from the joint, the driven bone pushed 1 mm toward it, quasi-static. Each joint starts from
+its template
 (:func:`scenario_for_joint`; the hip's ``templates/hip_stance.toml`` equals the defaults);
 every value can be loaded from a TOML file (:func:`load_scenario`) and the scenario actually
 used is written back with :func:`write_scenario` next to the model.
@@ -245,7 +245,7 @@ class SlidingContact(_Contact):
     a node never projects onto the far side of the other cartilage.
 
     ``primary`` is ``"auto"`` (default), ``"head"``, ``"socket"`` or a cartilage part's name
-    (``"femur_cart"``). Auto takes the articulating surface with the smaller area (the
+    (``"<bone>_cart"``). Auto takes the articulating surface with the smaller area (the
     socket's in a hip): FEBio enforces contact at the primary's integration points and
     projects them onto the secondary, so the primary should be the surface that lies entirely
     over the other; the larger head surface, much of it out of contact, is the better
@@ -270,7 +270,7 @@ class SlidingContact(_Contact):
         if self.primary not in ("auto", "head", "socket") and not (
                 isinstance(self.primary, str) and self.primary.endswith("_cart")):
             raise InputError(f"scenario [sliding] primary = {self.primary!r}: must be 'auto', "
-                             "'head', 'socket' or a cartilage part (e.g. 'femur_cart')")
+                             "'head', 'socket' or a cartilage part (<bone>_cart)")
         _check_positive("sliding", "gaptol", self.gaptol, allow_zero=True)
 
 
@@ -280,7 +280,7 @@ class Load:
     along ``direction`` (made unit).
 
     ``control = "displacement"`` (default): the paper's pseudo-stance, 1 mm along -z (the
-    hip's pelvis pushed down onto the femur). With deformable bones the driven bone's
+    driven bone pushed down onto the held one). With deformable bones the driven bone's
     ``load`` nodes are moved, all three components prescribed (zero ones too, so it does not
     drift sideways), and the held bone's ``fixed`` nodes get a prescribed displacement of 0
     on x, y and z so that FEBio reports their reaction forces (it leaves ``Rx;Ry;Rz`` at 0 on

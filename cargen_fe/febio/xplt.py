@@ -17,7 +17,7 @@ Examples
 >>> plot = read_xplt("model.xplt")                          # doctest: +SKIP
 >>> plot.times                                              # doctest: +SKIP
 array([0. , 0.1, ..., 1. ])
->>> stress = plot.element_data("stress", "femur_cart")      # doctest: +SKIP
+>>> stress = plot.element_data("stress", "humerus_cart")    # doctest: +SKIP
 >>> stress.shape                                            # (elements, 6)  # doctest: +SKIP
 """
 
@@ -1041,7 +1041,7 @@ def read_xplt(path: str | os.PathLike[str], *, states: Sequence[int] | None = No
     --------
     >>> plot = read_xplt("model.xplt")                 # doctest: +SKIP
     >>> plot.mesh.domain_names                         # doctest: +SKIP
-    ('femur_bone', 'femur_cart', 'pelvis_cart', 'pelvis_bone')
+    ('humerus_bone', 'humerus_cart', 'scapula_cart', 'scapula_bone')
     """
     path = Path(path)
     try:

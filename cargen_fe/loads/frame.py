@@ -9,7 +9,7 @@ the components are taken along the anatomical directions.
 Examples
 --------
 >>> import numpy as np
->>> f = Frame("femur", np.zeros(3), np.eye(3), method="test")
+>>> f = Frame("humerus", np.zeros(3), np.eye(3), method="test")
 >>> f.to_scan([0.0, 0.0, -1.0]).tolist()
 [0.0, 0.0, -1.0]
 >>> f.side
@@ -66,9 +66,9 @@ class Frame(Record):
     Attributes
     ----------
     bone : str
-        The bone's name (``femur``, ``pelvis``).
+        The bone's name (:attr:`cargen_fe.joints.Side.bone`).
     origin : (3,) float
-        mm, scan coordinates (the femoral head's or the acetabulum's centre).
+        mm, scan coordinates (the head's or the socket's centre).
     axes : (3, 3) float
         Rows: the unit ``lateral``, ``anterior`` and ``superior`` axes in scan coordinates
         (orthonormal; determinant +1 for a right bone in a right-handed scan, -1 for a left).

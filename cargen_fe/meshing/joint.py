@@ -237,12 +237,13 @@ def mesh_joint(jc: JointCartilage, options: MeshOptions | None = None, *,
 
     Examples
     --------
-    >>> from cargen_fe.phantom import hip_phantom
+    >>> from cargen_fe.phantom import shoulder_phantom
     >>> from cargen_fe.cartilage.generate import generate_cartilage
-    >>> ph = hip_phantom(4.0)
-    >>> mesh = mesh_joint(generate_cartilage(ph.head, ph.socket))   # doctest: +SKIP
-    >>> [p.name for p in mesh.parts], mesh.passed                     # doctest: +SKIP
-    (['femur_bone', 'femur_cart', 'pelvis_cart', 'pelvis_bone'], True)
+    >>> ph = shoulder_phantom(4.0)
+    >>> jc = generate_cartilage(ph.head, ph.socket, joint="shoulder")  # doctest: +SKIP
+    >>> mesh = mesh_joint(jc)                                          # doctest: +SKIP
+    >>> [p.name for p in mesh.parts], mesh.passed                      # doctest: +SKIP
+    (['humerus_bone', 'humerus_cart', 'scapula_cart', 'scapula_bone'], True)
     """
     opt = options or MeshOptions()
     say = progress or (lambda s: log.info(s))
