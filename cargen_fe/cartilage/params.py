@@ -10,8 +10,8 @@ came from (``default``, ``derived`` from this joint, or ``user``); ``params.toml
 both.
 
 The two cartilage sections are the joint's head and socket (:mod:`cargen_fe.joints`). In
-files, ``--set`` keys and messages they go by the joint's cartilage names - ``[femoral]`` and
-``[acetabular]`` for the hip, ``[humeral]`` and ``[glenoid]`` for the shoulder
+files, ``--set`` keys and messages they go by the joint's cartilage names
+(:attr:`cargen_fe.joints.Side.cartilage`; ``[humeral]`` and ``[glenoid]`` for the shoulder)
 (:attr:`CartilageParams.section_aliases`); ``head`` and ``socket`` are accepted too.
 
 :meth:`CartilageParams.paper` is the method of the paper (and of its research code) in mm:
@@ -71,7 +71,7 @@ class _Layer(Section):
 @dataclass(frozen=True)
 class HeadParams(_Layer):
     """The head's cartilage (primary bone: the head's; secondary: the socket's bone); the
-    hip's ``[femoral]`` section, the shoulder's ``[humeral]``.
+    section named by the head's cartilage (the shoulder's ``[humeral]``).
 
     Attributes
     ----------
@@ -151,7 +151,7 @@ class HeadParams(_Layer):
 @dataclass(frozen=True)
 class SocketParams(_Layer):
     """The socket's cartilage (primary bone: the socket's; secondary: the head's bone); the
-    hip's ``[acetabular]`` section, the shoulder's ``[glenoid]``.
+    section named by the socket's cartilage (the shoulder's ``[glenoid]``).
 
     Attributes
     ----------
@@ -361,7 +361,7 @@ DERIVED = {
 @dataclass(frozen=True)
 class CartilageParams:
     """All parameters of cartilage generation for one joint (change them with
-    :func:`cargen_fe.config.override`, e.g. ``override(CartilageParams(), {"femoral.delta":
+    :func:`cargen_fe.config.override`, e.g. ``override(CartilageParams(), {"head.delta":
     4.5})``; :meth:`for_joint` gives a joint's preset).
 
     Attributes
@@ -387,17 +387,17 @@ class CartilageParams:
 
     @property
     def section_aliases(self) -> dict[str, str]:
-        """The joint's cartilage names -> the sections they name (``femoral`` -> ``head``)."""
+        """The joint's cartilage names -> the sections they name (``humeral`` -> ``head``)."""
         j = get_joint(self.joint)
         return {j.head.cartilage: "head", j.socket.cartilage: "socket"}
 
     def section_name(self, section: str) -> str:
-        """The name a section goes by in files and messages (``head`` -> ``femoral``)."""
+        """The name a section goes by in files and messages (``head`` -> ``humeral``)."""
         back = {v: k for k, v in self.section_aliases.items()}
         return back.get(section, section)
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a dict in the joint's section names (``femoral``, ...)."""
+        """The parameters as a dict in the joint's section names (``humeral``, ...)."""
         out: dict[str, Any] = {"joint": self.joint}
         for f in fields(self):
             if f.name != "joint":
@@ -433,7 +433,7 @@ class CartilageParams:
         params : CartilageParams
             With the derived values in place.
         origin : dict
-            ``"SECTION.KEY"`` in the joint's names (``femoral.delta``) -> ``"default"``,
+            ``"SECTION.KEY"`` in the joint's names (``humeral.delta``) -> ``"default"``,
             ``"derived"`` or ``"user"`` (a value that differs from the joint's preset) for
             every parameter.
         """
