@@ -6,14 +6,12 @@ fTetWild is robust where TetGen refuses: self-intersections, slivers, small hole
 non-manifold input. It returns well-shaped tets without any repair step. The price:
 
 * it **rebuilds the surface** inside an envelope of ``epsilon`` x the bounding-box diagonal
-  (0.1 mm on the shared femur at the default), so a bone's footprint no longer coincides
+  (about 0.1 mm on a bone at the default), so a bone's footprint no longer coincides
   with the cartilage base: :func:`cargen_fe.meshing.bone.mesh_bone` then picks the boundary
   faces closest to the footprint and reports their distance, and FEBio's tied contact must
   bridge that gap (its search radius must exceed it);
-* it is **slow** on the shared hip: 110 s (femur) and 157 s (pelvis) on an idle 2-core
-  machine, over 1,000 s when the machine is busy
-  (``docs/explanation/meshing.md``). Give it a generous
-  ``timeout``.
+* it is **slow**: minutes per real bone, more on a busy machine (measured in
+  ``docs/explanation/meshing.md``). Give it a generous ``timeout``.
 
 Every tet fTetWild returns has a negative signed volume by the right-hand rule; they are
 reoriented here. Prefer TetGen (:mod:`cargen_fe.meshing.tetgen_backend`) whenever the

@@ -13,12 +13,8 @@ edges), the guard (the footprint and a ring) is never split, and the ids of the 
 faces and vertices are kept, so the footprint is found as before. TetGen then runs again on
 the finer surface.
 
-Measured on the phantom femur with a collar at 1.5 mm triangles (the bone as segmented;
-:func:`~cargen_fe.meshing.bone.mesh_bone` takes a refinement only when fewer tets fail):
-0.45 mm thick, 130 tets below the gate after TetGen and the optimiser, refined 130 -> 2 -> 0
-(34 s in all, the optimiser 24 s of it); 0.3 mm thick, 392 -> 6 -> 2, one left after the
-cavities (130 s). Fairing the surface there instead moved it by 1-4 mm and left more
-(2 -> 42 on the 0.3 mm collar).
+:func:`~cargen_fe.meshing.bone.mesh_bone` takes a refinement only when fewer tets fail; what
+it does on thin walls is measured in the docs (explanation/meshing).
 """
 
 from __future__ import annotations
@@ -81,10 +77,8 @@ def thin_wall_tets(surface: Surface, nodes: np.ndarray, tets: np.ndarray, bad: n
     """(k,) int: those of the tets ``bad`` that lie across a wall thinner than their edges
     (a surface vertex of theirs on a wall thinner than :data:`THIN` of their longest edge).
 
-    The surface's vertices are the mesh's first nodes (TetGen ``-Y``). TetGen's own tets
-    below the gate on the shared hip's bones (75 and 137) have none; on the phantom femur
-    with a 0.45 mm collar at 1.5 mm triangles 184 of 317 are, with 0.4 mm at 1.8 mm 686 of
-    905: those no optimiser lifts.
+    The surface's vertices are the mesh's first nodes (TetGen ``-Y``). These are the tets no
+    optimiser lifts (how many on real and phantom bones: the docs, explanation/meshing).
     """
     bad = np.asarray(bad, dtype=np.int64)
     if not len(bad):

@@ -60,8 +60,8 @@ class TetgenOptions(Record):
     min_dihedral : float
         Dihedral bound in degrees passed with ``q`` (TetGen treats it as a target).
     opt_max_dihedral : float
-        Target of TetGen's own optimisation for the largest dihedral angle (switch ``o/``);
-        150 removed two thirds of the slivers on the shared femur compared to the default 177.
+        Target of TetGen's own optimisation for the largest dihedral angle (switch ``o/``;
+        TetGen's default 177; the docs' explanation/meshing measures 150).
     max_volume : float or None
         Largest tet volume in mm^3 (switch ``a``), None for no limit.
     preserve_surface : bool
