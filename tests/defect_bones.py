@@ -11,6 +11,9 @@ segmentation everywhere, the footprint included). The defects sit away from the 
   (many triangles turned over in the tangent plane);
 * :func:`needle` -- one edge split at 1 % of its length; :func:`needles_and_caps` -- many,
   and vertices moved onto the opposite edge's line;
+* :func:`ledge` -- an overhanging ledge on the femoral head, under the cartilage (the lip of
+  an osteophyte, a segmentation's undercut): the bone is clean, but its faces there turn
+  away from the smoothed normals along which the cartilage is extruded;
 * :func:`crossing_walls` -- two thin walls, one pushed through the other over a large
   sector (a segmented iliac wing whose cortices cross); :func:`swapped_sheets` -- the two
   sheets of the collar exchanged over a sector (a wall turned inside out).
@@ -261,3 +264,26 @@ def thin_flange(edge: float = 1.5, thickness: float = 0.45) -> tuple[Surface, np
                       [[12.0, -40.0], [0.0, -40.0]]])
     s = revolve(prof, edge, "thin flange")
     return s, np.flatnonzero(s.face_centroids[:, 2] > -0.01)
+
+
+def ledge(s: Surface, polar: float = 60.0, radius: float = 12.0, depth: float = 2.0,
+          width: float = 1.0, shift: float = 4.0) -> Surface:
+    """An overhanging ledge on the phantom femur's head (centred at the origin) at ``polar``
+    degrees from +z in the xz plane: over a disc of ``radius`` mm (cos^2 taper) the side
+    toward the pole is lowered by ``depth`` mm and pushed ``shift`` mm along the surface
+    toward the neck, the change falling to 0 over ``width`` mm across the ledge's line
+    (smoothstep), so that the side beyond the line overhangs the lowered side. The surface
+    stays closed and free of self-intersections."""
+    p = s.points.copy()
+    a = np.radians(polar)
+    n = np.array([np.sin(a), 0.0, np.cos(a)])
+    e = np.array([np.cos(a), 0.0, -np.sin(a)])  # along the surface, toward the neck
+    d = p - 24.0 * n
+    along = d @ n
+    perp = np.linalg.norm(d - along[:, None] * n, axis=1)
+    sel = (perp < radius) & (np.abs(along) < 3.0) & (s.vertex_normals @ n > 0.5)
+    g = np.cos(0.5 * np.pi * np.clip(perp / radius, 0.0, 1.0)) ** 2
+    u = np.clip((d @ e) / width, 0.0, 1.0)
+    low = g * (1.0 - u * u * (3.0 - 2.0 * u))
+    p[sel] += (low[sel] * -depth)[:, None] * n + (low[sel] * shift)[:, None] * e
+    return Surface(p, s.faces, s.name + " ledge")

@@ -11,8 +11,11 @@
 4. With ``rim.smooth`` both bones are cut along the smoothed rims of the footprints and the
    cartilages rebuilt on the cut bones (:func:`~.sides.smooth_rims`).
 5. The non-penetrating interface (split at the head's articulating sphere with the
-   ``congruent`` thickness model), the exact checks of both closed surfaces
-   (:mod:`.checks`: edge- and vertex-manifold, no self-intersection), the measures.
+   ``congruent`` thickness model); with ``repair.enabled``, where a closed surface crosses
+   itself over the repaired bone (a bone that overhangs), its extrusion is turned and
+   lowered there, or the footprint's faces there are dropped (:mod:`.folds`), and the
+   interface made again; the exact checks of both closed surfaces (:mod:`.checks`: edge-
+   and vertex-manifold, no self-intersection), the measures.
 
 The joint's preset (:meth:`~.params.CartilageParams.for_joint`) chooses the rules: the hip's
 defaults, or the shoulder's (:mod:`.shoulder`: the humeral head's articular surface up to the
@@ -37,11 +40,13 @@ import numpy as np
 
 from ..errors import CartilageError, InputError
 from ..geometry.distance import within_reach
-from ..joints import PRIMARY, SECONDARY, Joint, get_joint
+from ..geometry.regions import largest_component, manifold_region
+from ..joints import PRIMARY, SECONDARY, Joint, Side, get_joint
 from ..layout import Layout, gap_layout, joint_layout
 from ..surface import Surface
 from .bone_repair import JointRepair, repair_joint_bones
 from .checks import GapChecks, check_closed_surface
+from .folds import resolve_folds
 from .gap import GapCartilage
 from .interface import InterfaceReport, inside_mask, resolve_interface
 from .joint_space import JointSpace, check_joint_space, rest_position
@@ -54,7 +59,14 @@ from .measures import (
 )
 from .model import Cartilage
 from .params import DERIVED, CartilageParams, GapParams
-from .sides import BonePair, congruent_sphere, joint_space, side_cartilage, smooth_rims
+from .sides import (
+    BonePair,
+    cartilage_on,
+    congruent_sphere,
+    joint_space,
+    side_cartilage,
+    smooth_rims,
+)
 
 __all__ = ["JointCartilage", "GapResult", "generate_cartilage", "check_bone_overlap",
            "with_gap_layer", "gap_layer_cartilage"]
@@ -63,6 +75,8 @@ log = logging.getLogger(__name__)
 
 #: Rounds of region finding and bone repair (the second normally confirms the first).
 REPAIR_ROUNDS = 3
+#: Rounds of resolving folds of the closed surfaces (the second normally confirms the first).
+FOLD_ROUNDS = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,6 +193,9 @@ class JointCartilage:
         if self.repair is not None:
             out["bone_repair"] = self.repair.to_dict()
         rims = {c.name: c.info["rim"] for c in (self.head, self.socket) if "rim" in c.info}
+        folds = {c.name: c.info["folds"] for c in (self.head, self.socket) if "folds" in c.info}
+        if folds:
+            out["folds"] = folds
         if rims:
             out["smooth_rim"] = rims
         if self.translation is not None:
@@ -259,6 +276,24 @@ def check_bone_overlap(pair: BonePair, reach: float = 10.0) -> float:
             f"inside {sb.name}, up to {float(d[inside].max()):.2f} mm deep; the bones must not "
             "interpenetrate (check the segmentation and the relative position)")
     return float(d.min())
+
+
+def _without_faces(pair: BonePair, side: Side, c: Cartilage, drop: np.ndarray,
+                   params: CartilageParams, space: JointSpace) -> Cartilage:
+    """The layer of ``side`` built again on its footprint less the faces ``drop`` (made
+    manifold again, its largest part), its thickness and taper from the new rim."""
+    bone = c.bone
+    mask = np.zeros(bone.n_faces, dtype=bool)
+    mask[c.footprint] = True
+    mask[drop] = False
+    mask = manifold_region(bone, largest_component(bone, mask), mode="drop")
+    if not mask.any():
+        raise CartilageError(f"{c.name} cartilage: no footprint left where the bone does not "
+                             "fold under it")
+    source = np.zeros(bone.n_faces, dtype=bool)
+    source[c.info["source_faces"]] = True
+    info = {k: v for k, v in c.info.items() if k != "source_faces"}
+    return cartilage_on(pair, side, mask, source & mask, params, space, info)
 
 
 def generate_cartilage(head: Surface, socket: Surface, params: CartilageParams | None = None,
@@ -378,6 +413,29 @@ def generate_cartilage(head: Surface, socket: Surface, params: CartilageParams |
         split = (centre, radius)
     hc, sc, irep = resolve_interface(hc, sc, pair, p.interface, split)
     tm["interface"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    folds: dict[str, dict] = {}
+    # over a bone left unrepaired a fold may be the bone's own: the exact check names it
+    for _ in range(FOLD_ROUNDS if p.repair.enabled else 0):
+        changed = False
+        built = []
+        for side, c in ((j.head, hc), (j.socket, sc)):
+            c, frep, drop = resolve_folds(c)
+            if frep.pairs_before:
+                changed = True
+                folds[c.name] = frep.to_dict()
+            if len(drop):
+                # no offset over these faces (a sharp overhang): the layer without them
+                c = _without_faces(pair, side, c, drop, resolved, js)
+            built.append(c)
+        hc, sc = built
+        if not changed:
+            break
+        # the articulating surface turned, lowered or rebuilt: the interface again on it
+        hc, sc, irep = resolve_interface(hc, sc, pair, p.interface, split)
+    hc, sc = (c.with_thickness(c.thickness, folds=folds[c.name]) if c.name in folds else c
+              for c in (hc, sc))
+    tm["folds"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     for c in (hc, sc):
         # the bone under a footprint cut along its smooth rim was not checked as such
