@@ -59,6 +59,7 @@ from ..surface import Surface
 from .edit_mesh import EditMesh as _Mesh
 from .edit_mesh import collapse_short_edges as _collapse_short
 from .edit_mesh import fix_slivers as _fix_slivers
+from .exact import confirm_pairs
 from .intersect import intersecting_pairs
 from .self_intersections import resolve_self_intersections
 from .triangles import triangle_min_angles
@@ -205,15 +206,24 @@ def _sharp_edges(m: _Mesh, angle: float) -> tuple[np.ndarray, np.ndarray]:
     return e, np.unique(e)
 
 
+def _confirmed(m: _Mesh, alive: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """The ``pairs`` (ids into ``alive``, (k, 2) int) that intersect in exact arithmetic."""
+    if not len(pairs):
+        return pairs
+    return pairs[confirm_pairs(m.p, m.f[alive], pairs)]
+
+
 def _intersections(m: _Mesh, known: np.ndarray | None = None) -> np.ndarray:
-    """Global ids of intersecting face pairs (shared-vertex folds included).
+    """Global ids of intersecting face pairs (shared-vertex folds included), every pair the
+    float test flags confirmed in exact arithmetic (a pair sharing a vertex can be flagged
+    by rounding alone).
 
     With ``known`` (the pairs of the previous call), only faces touching a vertex changed
     since then are re-tested; the other known pairs are kept.
     """
     alive = m.faces_alive()
     if known is None:
-        pr = intersecting_pairs(m.p, m.f[alive], exclude_shared=False)
+        pr = _confirmed(m, alive, intersecting_pairs(m.p, m.f[alive], exclude_shared=False))
         m.dirty[:] = False
         return alive[pr] if len(pr) else pr
     changed = np.any(m.dirty[m.f[alive]], axis=1)
@@ -223,8 +233,8 @@ def _intersections(m: _Mesh, known: np.ndarray | None = None) -> np.ndarray:
     keep = known[~np.any(gone[known], axis=1)] if len(known) else known
     if not changed.any():
         return keep
-    pr = intersecting_pairs(m.p, m.f[alive], exclude_shared=False,
-                            only=np.flatnonzero(changed))
+    pr = _confirmed(m, alive, intersecting_pairs(m.p, m.f[alive], exclude_shared=False,
+                                                 only=np.flatnonzero(changed)))
     new = alive[pr] if len(pr) else pr.reshape(0, 2)
     out = np.concatenate([keep.reshape(-1, 2), new])
     return np.unique(np.sort(out, axis=1), axis=0)
