@@ -14,6 +14,9 @@ segmentation everywhere, the footprint included). The defects sit away from the 
 * :func:`ledge` -- an overhanging ledge on the femoral head, under the cartilage (the lip of
   an osteophyte, a segmentation's undercut): the bone is clean, but its faces there turn
   away from the smoothed normals along which the cartilage is extruded;
+* :func:`vertex_pinch` -- two faces of one vertex's fan taken out of a footprint, on
+  opposite sides: the footprint touches itself at the vertex (an edge of the closed
+  cartilage surface in four faces);
 * :func:`crossing_walls` -- two thin walls, one pushed through the other over a large
   sector (a segmented iliac wing whose cortices cross); :func:`swapped_sheets` -- the two
   sheets of the collar exchanged over a sector (a wall turned inside out).
@@ -287,3 +290,22 @@ def ledge(s: Surface, polar: float = 60.0, radius: float = 12.0, depth: float = 
     low = g * (1.0 - u * u * (3.0 - 2.0 * u))
     p[sel] += (low[sel] * -depth)[:, None] * n + (low[sel] * shift)[:, None] * e
     return Surface(p, s.faces, s.name + " ledge")
+
+
+def vertex_pinch(s: Surface, mask: np.ndarray, near) -> tuple[np.ndarray, int]:
+    """``mask`` with two faces of the fan of its vertex nearest ``near`` (one whose whole
+    fan is in ``mask``) taken out, on opposite sides: two holes meeting at the vertex.
+    Returns the mask and the vertex."""
+    from cargen_fe.geometry.regions import region_vertices
+
+    inner = np.setdiff1d(region_vertices(s, mask), np.unique(s.faces[~mask]))
+    v = int(inner[np.argmin(np.linalg.norm(s.points[inner] - np.asarray(near), axis=1))])
+    fan = np.flatnonzero((s.faces == v).any(axis=1))
+    n = s.vertex_normals[v]
+    d = s.face_centroids[fan] - s.points[v]
+    d -= np.outer(d @ n, n)
+    e1 = d[0] / np.linalg.norm(d[0])
+    fan = fan[np.argsort(np.arctan2(d @ np.cross(n, e1), d @ e1))]
+    out = np.asarray(mask, dtype=bool).copy()
+    out[fan[0]] = out[fan[len(fan) // 2]] = False
+    return out, v

@@ -112,6 +112,30 @@ def test_a_hole_in_the_region_is_kept():
     assert abs(cut.area_after / cut.area_before - 1) < 0.005
 
 
+@pytest.mark.parametrize("edge", [2.0, 3.0])
+def test_a_pinhole_is_filled_and_cuts_no_sliver(edge):
+    """A one-face hole in a footprint (what is left of a pinch made manifold) is smaller
+    than the smoothing: it is filled rather than cut into a loop of slivers, and the fovea's
+    hole of the same footprint is kept."""
+    from defect_bones import vertex_pinch
+
+    from cargen_fe.geometry.regions import manifold_region
+
+    s = phantom(edge).femur
+    c = s.face_centroids
+    polar = np.degrees(np.arccos(c[:, 2] / np.linalg.norm(c, axis=1)))
+    region = manifold_region(s, (polar > 20) & (polar < 110))
+    a = np.radians(70.0)
+    pinched, _ = vertex_pinch(s, region, 24.0 * np.array([np.sin(a), 0, np.cos(a)]))
+    holed = manifold_region(s, pinched)
+    assert rim_smoothness(s, holed).loops == 3  # the outer rim, the fovea, the pinhole
+    cut = smooth_rim_cut(s, holed, 2.0)
+    assert cut.info["pinholes_filled"] == 1
+    assert rim_smoothness(cut.surface, cut.region).loops == 2
+    assert triangle_angles(cut.surface.points, cut.surface.faces[cut.region]).min() > 12.0
+    assert "pinholes_filled" not in smooth_rim_cut(s, region, 2.0).info
+
+
 def test_wedges_on_the_cut_triangles_pass_the_gate():
     s = phantom(2.0).femur
     c = s.face_centroids

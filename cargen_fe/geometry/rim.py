@@ -18,6 +18,11 @@ replaces it by a smooth curve on the same surface:
    chain of the cut surface's edges and no sliver is made. The surface stays closed,
    manifold and conforming; its vertices lie on the input surface.
 
+A hole of the region smaller than the smoothing (what is left of a pinch made manifold)
+may have no smooth rim of its own: when the cut region has a sliver (an angle below
+:data:`PINHOLE_ANGLE`), such holes are filled (:func:`fill_pinholes`) and the region is cut
+again.
+
 The cut region may touch itself where two parts of the rim came close; it is then made
 manifold again (:func:`~cargen_fe.geometry.regions.manifold_region`) and its largest
 component kept.
@@ -46,14 +51,19 @@ from .regions import (
     region_vertices,
     rim_samples,
 )
+from .triangles import triangle_min_angles
 
-__all__ = ["RimCut", "RimSmoothness", "smooth_rim_cut", "rim_field", "smooth_field",
-           "area_above", "level_for_area", "rim_smoothness", "map_faces", "local_edge_length"]
+__all__ = ["RimCut", "RimSmoothness", "smooth_rim_cut", "fill_pinholes", "rim_field",
+           "smooth_field", "area_above", "level_for_area", "rim_smoothness", "map_faces",
+           "local_edge_length", "PINHOLE_ANGLE"]
 
 #: Implicit heat steps of the smoothing (more steps: closer to a Gaussian).
 HEAT_STEPS = 4
 #: Turning angle (degrees) beyond which a re-entrant rim vertex counts as sharp.
 SHARP = 45.0
+#: A cut region with a triangle angle below this (degrees) is cut again with its pinholes
+#: filled.
+PINHOLE_ANGLE = 5.0
 #: The smoothing is never narrower than this many local edge lengths: a staircase's steps
 #: are a triangle long, so a Gaussian narrower than that leaves them.
 EDGE_FACTOR = 1.5
@@ -300,9 +310,49 @@ def level_for_area(surface: Surface, phi: np.ndarray, target: float, lo: float, 
 
 
 # ----------------------------------------------------------------------------- the cut
+def fill_pinholes(surface: Surface, mask: np.ndarray, sigma: np.ndarray
+                  ) -> tuple[np.ndarray, int]:
+    """The region with its holes narrower than the smoothing filled.
+
+    A hole whose area is below that of a disc ``sigma`` across (``sigma`` the largest
+    smoothing width at its vertices) has no smooth rim of its own: smoothed, its level set
+    shrinks to a loop of slivers. A hole the size of the femoral head's fovea is kept.
+
+    Parameters
+    ----------
+    surface : Surface
+    mask : (m,) bool
+        The region.
+    sigma : (n,) float
+        The smoothing width at each vertex (mm).
+
+    Returns
+    -------
+    mask : (m,) bool
+    filled : int
+        Holes filled.
+    """
+    rest = np.flatnonzero(~mask)
+    if not len(rest):
+        return mask, 0
+    ncomp, lab = connected_components(surface.face_adjacency[rest][:, rest], directed=False)
+    if ncomp == 1:
+        return mask, 0
+    area = np.bincount(lab, weights=surface.face_areas[rest], minlength=ncomp)
+    width = np.zeros(ncomp)
+    np.maximum.at(width, lab, sigma[surface.faces[rest]].max(axis=1))
+    small = area < 0.25 * np.pi * width ** 2
+    small[int(np.argmax(area))] = False  # the outside
+    if not small.any():
+        return mask, 0
+    out = mask.copy()
+    out[rest[small[lab]]] = True
+    return out, int(small.sum())
+
+
 def smooth_rim_cut(surface: Surface, mask: np.ndarray, smoothing: float = 2.0, *,
-                   snap: float = 0.4, keep_area: bool = True, manifold_mode: str = "auto"
-                   ) -> RimCut:
+                   snap: float = 0.4, keep_area: bool = True, manifold_mode: str = "auto",
+                   pinholes: bool = True) -> RimCut:
     """Cut ``surface`` along a smooth curve that follows the rim of a region.
 
     Parameters
@@ -323,6 +373,10 @@ def smooth_rim_cut(surface: Surface, mask: np.ndarray, smoothing: float = 2.0, *
     manifold_mode : str
         How a cut region that touches itself is made manifold (see
         :func:`~.regions.manifold_region`).
+    pinholes : bool
+        When the cut region has a triangle with an angle below :data:`PINHOLE_ANGLE`,
+        fill the region's holes smaller than the smoothing (:func:`fill_pinholes`; how
+        many in ``info["pinholes_filled"]``) and cut again.
 
     Returns
     -------
@@ -392,6 +446,13 @@ def smooth_rim_cut(surface: Surface, mask: np.ndarray, smoothing: float = 2.0, *
             "changed_by_manifold": int(np.count_nonzero(region != cut.inside)),
             "seconds": {"field": t1 - t0, "cut": t2 - t1,
                         "manifold": time.perf_counter() - t2}}
+    if pinholes and triangle_min_angles(s.points, s.faces[region]).min() < PINHOLE_ANGLE:
+        filled, n = fill_pinholes(surface, mask, sigma)
+        if n:  # the slivers may be the rim of a pinhole: cut again without them
+            again = smooth_rim_cut(surface, filled, smoothing, snap=snap, keep_area=keep_area,
+                                   manifold_mode=manifold_mode, pinholes=False)
+            again.info["pinholes_filled"] = n
+            return again
     return RimCut(s, region, cut.parent, levels, area0,
                   float(s.face_areas[region].sum()), cut.moved,
                   float(cut.displacement.max(initial=0.0)), info)
