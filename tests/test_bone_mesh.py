@@ -355,6 +355,24 @@ def test_a_wall_thinner_than_its_triangles_passes_the_gate_on_a_finer_surface():
     assert SurfaceDistance(bone)(part.points[np.unique(bf)])[0].max() < 1e-9
 
 
+@pytest.mark.slow
+def test_the_last_tet_across_a_thin_wall_goes_with_its_cavity_optimised():
+    """A 0.6 mm collar at 3 mm triangles (a fifth of their size; the femur cut along the
+    smooth rim): the refinement and the retries leave one tet below the gate (scaled
+    Jacobian 0.077) where the collar meets the shaft; TetGen alone re-meshes its cavity
+    with more failing tets (5 and 14), the optimiser on the cavity's new tets passes."""
+    from cargen_fe.cartilage.generate import generate_cartilage
+    from cargen_fe.meshing.quality import failing_cells
+    from cargen_fe.phantom import hip_phantom
+
+    ph = hip_phantom(3.0, collar=(-50.0, 32.0, 0.6))
+    jc = generate_cartilage(ph.femur, ph.pelvis)
+    res = mesh_bone_detailed(jc.bones["femur"], jc.head.footprint, "femur_bone")
+    assert len(failing_cells(res.part.points, res.part.cells, "tet4")) == 0
+    rep = res.cavities
+    assert rep is not None and rep.bad_before >= 1 and rep.bad_after == 0 and rep.cavities >= 1
+
+
 def test_remesh_cavities_replaces_a_planted_sliver_and_keeps_the_surface():
     """The last resort after the retries: the cavity around a failing tet is re-meshed by
     TetGen with its boundary kept (the surface nodes and faces unchanged)."""

@@ -8,9 +8,10 @@ them (every tet sharing a vertex, ring by ring), and has TetGen mesh each cavity
 with its boundary kept exactly (switch ``Y``: the cavity's faces towards the rest of the
 mesh and the bone surface's faces in it are kept, so the mesh stays conforming and the
 surface -- the cartilage footprint included -- does not change) and Steiner points only
-inside. A cavity's new tets replace the old ones only when fewer of them fail the gate, or
-as many with a better worst quality; the rings grow (1, 2, 3 by default) for the tets still
-failing. Nothing else of the mesh changes.
+inside; the optimiser (:func:`~.optimize.improve_tets`) then works on the new tets, the
+cavity's boundary fixed. A cavity's new tets replace the old ones only when fewer of them
+fail the gate, or as many with a better worst quality; the rings grow (1, 2, 3 by default)
+for the tets still failing. Nothing else of the mesh changes.
 
 Examples
 --------
@@ -34,7 +35,7 @@ from ..errors import MeshingError
 from ..records import Record
 from ..surface import Surface
 from ..topology import boundary_faces
-from .optimize import tet_q
+from .optimize import improve_tets, tet_q
 from .quality import QualityThresholds, failing_cells
 from .tetgen_backend import TetgenOptions, tetrahedralize
 
@@ -113,6 +114,10 @@ def _remesh_one(nodes: np.ndarray, tets: np.ndarray, cavity: np.ndarray,
         log.debug("%s: cavity of %d tets refused: %s", name, len(cavity), exc)
         return None
     n_b = len(verts)
+    # the optimiser on the cavity's own tets (its boundary, the first n_b points, fixed):
+    # next to a thin wall TetGen's Steiner points make slivers of their own
+    pts, new, _ = improve_tets(pts, new, fixed=np.arange(len(pts)) < n_b,
+                               remove_boundary=False)
     gid = np.concatenate([verts, len(nodes) + np.arange(len(pts) - n_b)])
     new_pts = pts[n_b:]
     new_tets = gid[new]
