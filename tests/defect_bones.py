@@ -11,6 +11,12 @@ segmentation everywhere, the footprint included). The defects sit away from the 
   (many triangles turned over in the tangent plane);
 * :func:`needle` -- one edge split at 1 % of its length; :func:`needles_and_caps` -- many,
   and vertices moved onto the opposite edge's line;
+* :func:`ledge` -- an overhanging ledge on the femoral head, under the cartilage (the lip of
+  an osteophyte, a segmentation's undercut): the bone is clean, but its faces there turn
+  away from the smoothed normals along which the cartilage is extruded;
+* :func:`vertex_pinch` -- two faces of one vertex's fan taken out of a footprint, on
+  opposite sides: the footprint touches itself at the vertex (an edge of the closed
+  cartilage surface in four faces);
 * :func:`crossing_walls` -- two thin walls, one pushed through the other over a large
   sector (a segmented iliac wing whose cortices cross); :func:`swapped_sheets` -- the two
   sheets of the collar exchanged over a sector (a wall turned inside out).
@@ -261,3 +267,45 @@ def thin_flange(edge: float = 1.5, thickness: float = 0.45) -> tuple[Surface, np
                       [[12.0, -40.0], [0.0, -40.0]]])
     s = revolve(prof, edge, "thin flange")
     return s, np.flatnonzero(s.face_centroids[:, 2] > -0.01)
+
+
+def ledge(s: Surface, polar: float = 60.0, radius: float = 12.0, depth: float = 2.0,
+          width: float = 1.0, shift: float = 4.0) -> Surface:
+    """An overhanging ledge on the phantom femur's head (centred at the origin) at ``polar``
+    degrees from +z in the xz plane: over a disc of ``radius`` mm (cos^2 taper) the side
+    toward the pole is lowered by ``depth`` mm and pushed ``shift`` mm along the surface
+    toward the neck, the change falling to 0 over ``width`` mm across the ledge's line
+    (smoothstep), so that the side beyond the line overhangs the lowered side. The surface
+    stays closed and free of self-intersections."""
+    p = s.points.copy()
+    a = np.radians(polar)
+    n = np.array([np.sin(a), 0.0, np.cos(a)])
+    e = np.array([np.cos(a), 0.0, -np.sin(a)])  # along the surface, toward the neck
+    d = p - 24.0 * n
+    along = d @ n
+    perp = np.linalg.norm(d - along[:, None] * n, axis=1)
+    sel = (perp < radius) & (np.abs(along) < 3.0) & (s.vertex_normals @ n > 0.5)
+    g = np.cos(0.5 * np.pi * np.clip(perp / radius, 0.0, 1.0)) ** 2
+    u = np.clip((d @ e) / width, 0.0, 1.0)
+    low = g * (1.0 - u * u * (3.0 - 2.0 * u))
+    p[sel] += (low[sel] * -depth)[:, None] * n + (low[sel] * shift)[:, None] * e
+    return Surface(p, s.faces, s.name + " ledge")
+
+
+def vertex_pinch(s: Surface, mask: np.ndarray, near) -> tuple[np.ndarray, int]:
+    """``mask`` with two faces of the fan of its vertex nearest ``near`` (one whose whole
+    fan is in ``mask``) taken out, on opposite sides: two holes meeting at the vertex.
+    Returns the mask and the vertex."""
+    from cargen_fe.geometry.regions import region_vertices
+
+    inner = np.setdiff1d(region_vertices(s, mask), np.unique(s.faces[~mask]))
+    v = int(inner[np.argmin(np.linalg.norm(s.points[inner] - np.asarray(near), axis=1))])
+    fan = np.flatnonzero((s.faces == v).any(axis=1))
+    n = s.vertex_normals[v]
+    d = s.face_centroids[fan] - s.points[v]
+    d -= np.outer(d @ n, n)
+    e1 = d[0] / np.linalg.norm(d[0])
+    fan = fan[np.argsort(np.arctan2(d @ np.cross(n, e1), d @ e1))]
+    out = np.asarray(mask, dtype=bool).copy()
+    out[fan[0]] = out[fan[len(fan) // 2]] = False
+    return out, v
