@@ -22,6 +22,7 @@ Deterministic; the resolution is the target edge length in mm.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -158,22 +159,34 @@ def _hermite(p0, t0, p1, t1, n=200):
     return h00 * p0 + h10 * t0 + h01 * p1 + h11 * t1
 
 
+class _Sides:
+    """``head`` and ``socket``: a phantom's bones by their role (the class names its fields
+    ``HEAD`` and ``SOCKET``)."""
+
+    HEAD: ClassVar[str]
+    SOCKET: ClassVar[str]
+
+    @property
+    def head(self) -> Surface:
+        """The head's bone."""
+        return getattr(self, self.HEAD)
+
+    @property
+    def socket(self) -> Surface:
+        """The socket's bone."""
+        return getattr(self, self.SOCKET)
+
+
 @dataclass(frozen=True)
-class HipPhantom:
+class HipPhantom(_Sides):
     """The phantom's bones and the numbers tests check against."""
+
+    HEAD: ClassVar[str] = "femur"
+    SOCKET: ClassVar[str] = "pelvis"
 
     femur: Surface
     pelvis: Surface
 
-    @property
-    def head(self) -> Surface:
-        """The head's bone (the femur)."""
-        return self.femur
-
-    @property
-    def socket(self) -> Surface:
-        """The socket's bone (the pelvis)."""
-        return self.pelvis
     head_radius: float
     gap: float
     neck_angle: float
@@ -410,12 +423,15 @@ def _body_wedge(points: np.ndarray, z_edge: float, height: float, rim: float) ->
 
 
 @dataclass(frozen=True)
-class ShoulderPhantom:
+class ShoulderPhantom(_Sides):
     """The shoulder phantom's bones and the numbers tests check against (mm, mm^2, rad).
 
     The head's centre is the origin and its axis +z; the glenoid's axis is +z turned by
     ``tilt`` about the x axis (:attr:`glenoid_axis`).
     """
+
+    HEAD: ClassVar[str] = "humerus"
+    SOCKET: ClassVar[str] = "scapula"
 
     humerus: Surface
     scapula: Surface
@@ -426,16 +442,6 @@ class ShoulderPhantom:
     glenoid_angle: float
     tilt: float
     tubercle: np.ndarray
-
-    @property
-    def head(self) -> Surface:
-        """The head's bone (the humerus)."""
-        return self.humerus
-
-    @property
-    def socket(self) -> Surface:
-        """The socket's bone (the scapula)."""
-        return self.scapula
 
     @property
     def head_area(self) -> float:
