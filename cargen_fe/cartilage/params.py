@@ -314,7 +314,7 @@ class RimParams(Section):
     smoothing : float
         Width (mm along the bone) of the Gaussian that smooths the rim, and never less than
         1.5 local edge lengths. 2 mm removes the staircase on bones meshed at 0.5 to 2.4 mm
-        and keeps the fovea's hole in the femoral cartilage (about 9 mm across).
+        and keeps an anatomical hole of the footprint (the hip's fovea, about 9 mm across).
     snap : float
         A crossing of the smooth rim closer to a bone vertex than this fraction of the edge
         moves the vertex onto the rim instead of cutting a sliver (0.4: every cut triangle's
@@ -607,14 +607,14 @@ class GapLayerParams:
 
 @dataclass(frozen=True)
 class SacroiliacParams(GapLayerParams):
-    """Sacroiliac joint: primary the hemipelvis (ilium), secondary the sacrum."""
+    """Sacroiliac joint (the bones: :data:`cargen_fe.joints.GAP_LAYERS` ``["sacroiliac"]``)."""
 
     SECTION: ClassVar[str] = "sacroiliac"
 
 
 @dataclass(frozen=True)
 class PubicParams(GapLayerParams):
-    """Pubic symphysis: primary the left hemipelvis, secondary the right one."""
+    """Pubic symphysis (the bones: :data:`cargen_fe.joints.GAP_LAYERS` ``["pubic"]``)."""
 
     SECTION: ClassVar[str] = "pubic"
 

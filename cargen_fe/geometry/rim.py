@@ -308,7 +308,8 @@ def fill_pinholes(surface: Surface, mask: np.ndarray, sigma: np.ndarray
 
     A hole whose area is below that of a disc ``sigma`` across (``sigma`` the largest
     smoothing width at its vertices) has no smooth rim of its own: smoothed, its level set
-    shrinks to a loop of slivers. A hole the size of the femoral head's fovea is kept.
+    shrinks to a loop of slivers. A hole a few smoothing widths across (an anatomical one)
+    is kept.
 
     Parameters
     ----------

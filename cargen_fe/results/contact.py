@@ -7,7 +7,7 @@ of which at least one is in contact (pressure > 0), the jump ``|p_a - p_b|`` rel
 the area-weighted mean pressure in contact (median and 95th percentile), the peak over the
 area-weighted 99th percentile of the faces in contact, and the faces at zero pressure all
 of whose edge neighbours are in contact (holes in the zone; a face on the surface's own
-boundary, such as the cartilage's rim around the acetabular fossa where the contact zone
+boundary, such as the cartilage's rim around a hole of the footprint where the contact zone
 reaches it, has a side with no neighbour and is never inside the zone). A smooth map of a mesh
 resolving the load has a median jump of a few percent, from the pressure gradient alone;
 the checkerboard of single-face augmented Lagrangian contact gives 30-50 % (docs:
