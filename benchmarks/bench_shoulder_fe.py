@@ -34,8 +34,8 @@ def main() -> int:
     if not dev:
         raise SystemExit("set CARGEN_DEV_DATA to the folder with the RS001 bones")
     from cargen_fe.febio.runner import find_febio
+    from cargen_fe.loads.cases import references_for
     from cargen_fe.loads.options import LoadOptions
-    from cargen_fe.loads.reference import references_for
     from cargen_fe.pipeline import PipelineOptions, run_pipeline
 
     d = Path(dev)

@@ -26,8 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..loads.cases import load_cases, read_load_cases
-    from ..loads.reference import references_for
+    from ..loads.cases import load_cases, read_load_cases, references_for
 
     extra: tuple = ()
     for f in args.load_cases:

@@ -17,11 +17,22 @@ import tomllib
 
 from ..errors import InputError
 from .case import LoadCase
-from .hip_cases import HIP_CASES, WALKING_DIRECTION
-from .shoulder_cases import SHOULDER_CASES
+from .hip_cases import HIP_CASES, HIP_REFERENCES, WALKING_DIRECTION
+from .reference import Reference
+from .shoulder_cases import SHOULDER_CASES, SHOULDER_REFERENCES
 
 __all__ = ["LoadCase", "HIP_CASES", "SHOULDER_CASES", "load_cases", "get_load_case",
-           "read_load_cases", "WALKING_DIRECTION"]
+           "read_load_cases", "WALKING_DIRECTION", "references_for", "REFERENCES"]
+
+#: Every joint's published contact results.
+REFERENCES: tuple[Reference, ...] = (*HIP_REFERENCES, *SHOULDER_REFERENCES)
+
+
+def references_for(case: str) -> tuple[Reference, ...]:
+    """The published results a case is compared with (:meth:`.Reference.matches`): those
+    naming the case first, then those of its kind (a prefix)."""
+    exact = [r for r in REFERENCES if case in r.cases]
+    return (*exact, *(r for r in REFERENCES if r.matches(case) and r not in exact))
 
 
 def load_cases(joint: str | None = None, extra: tuple[LoadCase, ...] = ()

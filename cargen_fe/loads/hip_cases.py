@@ -38,8 +38,9 @@ user who has them adds them with a load file (:func:`read_load_cases`).
 from __future__ import annotations
 
 from .case import LoadCase, scaled
+from .reference import Reference
 
-__all__ = ["HIP_CASES", "WALKING_DIRECTION"]
+__all__ = ["HIP_CASES", "WALKING_DIRECTION", "HIP_REFERENCES"]
 
 
 _B2016 = ("Bergmann et al. 2016, PLoS ONE 11:e0155612 (OrthoLoad Hip Joint III); mean of the "
@@ -80,4 +81,26 @@ HIP_CASES: tuple[LoadCase, ...] = (
              "Harris et al. 2012, J Orthop Res 30:1133, abstract: heel strike descending "
              "stairs, 261 % BW (from Bergmann et al. 2001)", _SAME_DIR,
              note="the direction is the walking peaks'"),
+)
+
+
+#: Published hip contact results: the study of an instant (Harris 2012) and Anderson 2008
+#: (walking and stairs loads) for every walking or stair case.
+HIP_REFERENCES: tuple[Reference, ...] = (
+    Reference("Harris 2012", ("walking-heel-strike",), (7.52 - 2.11, 7.52 + 2.11), None, None,
+              0.34, "FE, 10 normal hips, rigid bones: peak 7.52 +- 2.11 MPa at walking heel "
+              "strike (233 % BW); contact area 34 % of the acetabular cartilage (average over "
+              "activities)", "Harris et al. 2012, J Orthop Res 30:1133, abstract"),
+    Reference("Harris 2012", ("stairs-down-heel-strike",), (8.66 - 3.01, 8.66 + 3.01), None, None,
+              0.34, "FE, 10 normal hips: peak 8.66 +- 3.01 MPa at heel strike descending "
+              "stairs (261 % BW)", "Harris et al. 2012, J Orthop Res 30:1133, abstract"),
+    Reference("Anderson 2008 (FE)", ("walking*", "stairs*"), (10.8, 12.7), (5.1, 6.2),
+              (304.0, 366.0), None,
+              "FE of one cadaver hip under walking, stair-up and stair-down loads: peak "
+              "10.8-12.7 MPa, mean 5.1-6.2 MPa, area 304-366 mm^2",
+              "Anderson et al. 2008, J Biomech Eng 130:051008"),
+    Reference("Anderson 2008 (film)", ("walking*", "stairs*"), (10.0, 10.0), (4.4, 5.0),
+              (322.0, 425.0), None, "pressure film, same hip: peak 10.0 MPa (the film's "
+              "limit), mean 4.4-5.0 MPa, area 322-425 mm^2",
+              "Anderson et al. 2008, J Biomech Eng 130:051008"),
 )

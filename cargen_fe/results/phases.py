@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..joints import get_joint
-from ..loads.reference import references_for
+from ..loads.cases import references_for
 from ..records import Record
 from .summary import ResultsSummary, StateSummary
 
