@@ -1,36 +1,23 @@
 """A cohort: one row per subject, read from CSV or TOML and checked as a whole.
 
 CSV: a header row, then one row per subject; blank lines and lines starting with ``#`` are
-skipped, empty cells mean "not given"::
+skipped, empty cells mean "not given". TOML: one ``[[subject]]`` table per subject with the
+same keys (a subject's override columns may also be written as its own tables,
+``[subject.<section>]``). A cohort may mix joints: a ``joint`` column names each subject's
+(default: the command's ``--joint``, else the hip). Examples of both formats: the docs'
+cohort tutorial (``docs/tutorials/cohort.md``)::
 
-    id,femur,pelvis,units,femoral.delta
-    s01,s01/femur.stl,s01/pelvis.stl,,
-    s02,/data/s02_femur.stl,/data/s02_pelvis.stl,m,4.5
-
-A cohort may mix joints: a ``joint`` column names each subject's (default: the command's
-``--joint``, else the hip), and each joint's bone columns are its bone names::
-
-    id,joint,femur,pelvis,humerus,scapula
-    h01,hip,h01/femur.stl,h01/pelvis.stl,,
-    s01,shoulder,,,s01/humerus.stl,s01/scapula.stl
-
-TOML: one ``[[subject]]`` table per subject with the same keys (a subject's override
-columns may also be written as its own tables, ``[subject.femoral]``)::
-
-    [[subject]]
-    id = "s01"
-    femur = "s01/femur.stl"
-    pelvis = "s01/pelvis.stl"
-    "femoral.delta" = 4.5
+    id,joint,humerus,scapula,units,humeral.delta
+    s01,shoulder,s01/humerus.stl,s01/scapula.stl,,4.5
 
 =================  ==========================================================================
 column             meaning
 =================  ==========================================================================
 ``id``             the subject's name and folder (``OUTDIR/<id>/``): letters, digits, ``._-``
 ``joint``          ``hip`` or ``shoulder`` (as ``run --joint``)
-bone columns       the joint's bone files by name (required: its head's and its socket's
-                   bone): ``femur``, ``pelvis`` and ``sacrum`` (as ``run --sacrum``: the
-                   sacroiliac layer too); ``humerus``, ``scapula``
+bone columns       the joint's bone files by name (:attr:`cargen_fe.joints.Joint.bones`;
+                   required: its head's and its socket's bone), and the secondary bone of a
+                   gap layer its model may hold (as ``run --sacrum``)
 ``params``         a parameter TOML (applied over the command's parameters; the joint's
                    tables and ``[sacroiliac]``), or a preset name (``paper``) as ``run
                    --params``
@@ -42,7 +29,7 @@ bone columns       the joint's bone files by name (required: its head's and its 
 ``body_mass_kg``   the subject's body mass (kg), for the load cases of ``batch --load``
                    (in % body weight)
 ``landmarks``      a landmark file for the subject's frames (as ``run --landmarks``)
-``SECTION.KEY``    one parameter or scenario value (as ``run --set``), e.g. ``femoral.delta``,
+``SECTION.KEY``    one parameter or scenario value (as ``run --set``), e.g. ``humeral.delta``,
                    ``sacroiliac.delta``, ``load.displacement``
 =================  ==========================================================================
 
@@ -345,7 +332,7 @@ def load_cohort(path: str | os.PathLike[str], joint: str = "hip") -> Cohort:
     unknown = [c for c in columns if c not in COLUMNS and "." not in c]
     for c in unknown:
         problems.append(f"column {c!r}: unknown; columns are {', '.join(COLUMNS)} and "
-                        "SECTION.KEY values such as femoral.delta or load.displacement")
+                        "SECTION.KEY values such as head.delta or load.displacement")
     missing = [] if "id" in columns else ["id"]
     if rows and missing:
         problems.append("no 'id' column")
