@@ -413,7 +413,7 @@ class CartilageParams:
     @classmethod
     def paper(cls) -> CartilageParams:
         """The paper's hip method in mm: fixed filters (4.2 / 3 mm), no facing test, the
-        femoral 5 mm trim, the paper's thickness blend, the rim on whole bone triangles
+        head's 5 mm trim, the paper's thickness blend, the rim on whole bone triangles
         (compare with the research code)."""
         return cls(head=HeadParams(delta=4.2, facing_angle=180.0, trim_width=5.0),
                    socket=SocketParams(delta=3.0, facing_angle=180.0),
