@@ -49,3 +49,16 @@ def test_split_long_edges_checks_its_input():
         split_long_edges(s, np.ones(3))
     r = split_long_edges(s, np.full(s.n_points, np.inf))
     assert r.splits == 0 and np.array_equal(r.surface.faces, s.faces)
+
+
+def test_local_edge_length_is_each_vertexs_mean_edge():
+    """The mean length of the edges at each vertex, against a loop over the vertices, on a
+    sphere stretched so that its edges differ."""
+    from cargen_fe.geometry.sizing import local_edge_length
+    from cargen_fe.surface import Surface
+
+    s = icosphere(10.0, 2)
+    s = Surface(s.points * [1.0, 2.0, 0.5], s.faces)
+    e, ln = s.edges, s.edge_lengths
+    want = np.array([ln[(e == v).any(axis=1)].mean() for v in range(s.n_points)])
+    assert local_edge_length(s) == pytest.approx(want, rel=1e-12)

@@ -41,8 +41,9 @@ def local_edge_length(surface: Surface) -> np.ndarray:
     """(n,) float: the mean length of the edges at each vertex (mm)."""
     e, ln = surface.edges, surface.edge_lengths
     n = surface.n_points
-    tot = np.bincount(e.ravel(), weights=np.r_[ln, ln], minlength=n)
-    cnt = np.bincount(e.ravel(), minlength=n)
+    ends = np.r_[e[:, 0], e[:, 1]]
+    tot = np.bincount(ends, weights=np.r_[ln, ln], minlength=n)
+    cnt = np.bincount(ends, minlength=n)
     return tot / np.maximum(cnt, 1)
 
 
