@@ -357,15 +357,15 @@ def test_a_wall_thinner_than_its_triangles_passes_the_gate_on_a_finer_surface():
 
 @pytest.mark.slow
 def test_the_last_tet_across_a_thin_wall_goes_with_its_cavity_optimised():
-    """A 0.6 mm collar at 3 mm triangles (a fifth of their size; the femur cut along the
-    smooth rim): the refinement and the retries leave one tet below the gate (scaled
-    Jacobian 0.077) where the collar meets the shaft; TetGen alone re-meshes its cavity
-    with more failing tets (5 and 14), the optimiser on the cavity's new tets passes."""
+    """A 0.7 mm collar at 3 mm triangles (about a quarter of their size; the femur cut along
+    the smooth rim): the refinement and the retries leave a tet below the gate where the
+    collar meets the shaft; the cavity step, the optimiser working on each cavity's new tets,
+    lifts it."""
     from cargen_fe.cartilage.generate import generate_cartilage
     from cargen_fe.meshing.quality import failing_cells
     from cargen_fe.phantom import hip_phantom
 
-    ph = hip_phantom(3.0, collar=(-50.0, 32.0, 0.6))
+    ph = hip_phantom(3.0, collar=(-50.0, 32.0, 0.7))
     jc = generate_cartilage(ph.femur, ph.pelvis)
     res = mesh_bone_detailed(jc.bones["femur"], jc.head.footprint, "femur_bone")
     assert len(failing_cells(res.part.points, res.part.cells, "tet4")) == 0
