@@ -34,6 +34,7 @@ __all__ = [
     "unique_edges",
     "boundary_half_edges",
     "drop_unused",
+    "grow_rings",
     "triangle_keys",
     "unique_triangles",
     "match_triangles",
@@ -198,6 +199,22 @@ def boundary_half_edges(faces: np.ndarray, n: int) -> np.ndarray:
     (the face on the left), in half-edge order (see :func:`half_edges`)."""
     _, inv, cnt = unique_edges(faces, n)
     return half_edges(faces)[cnt[inv] == 1]
+
+
+def grow_rings(adjacency: sp.spmatrix, mask: np.ndarray, rings: int) -> np.ndarray:
+    """(n,) bool: ``mask`` grown by ``rings`` rings of neighbours.
+
+    Parameters
+    ----------
+    adjacency : (n, n) sparse
+        Non-zero between neighbours (:func:`vertex_adjacency`).
+    mask : (n,) bool
+    rings : int
+    """
+    out = np.asarray(mask, dtype=bool).copy()
+    for _ in range(rings):
+        out |= (adjacency @ out.astype(np.float64)) > 0
+    return out
 
 
 def drop_unused(points: np.ndarray, cells: np.ndarray

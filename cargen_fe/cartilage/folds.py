@@ -36,7 +36,7 @@ import numpy as np
 from ..geometry.exact import confirm_pairs
 from ..geometry.intersect import intersecting_pairs
 from ..records import Record
-from ..topology import vertex_adjacency
+from ..topology import grow_rings, vertex_adjacency
 from .model import Cartilage
 
 __all__ = ["FoldReport", "resolve_folds", "fold_pairs", "best_directions", "MIN_COS",
@@ -224,9 +224,7 @@ def resolve_folds(c: Cartilage, *, rounds: int | None = None
     out = c
     rnd = 0
     for rnd in range(1, rounds + 1):
-        sel = _pair_vertices(out, pairs)
-        for _ in range(min(rnd - 1, GROW_RINGS)):
-            sel |= (adj @ sel.astype(np.float64)) > 0
+        sel = grow_rings(adj, _pair_vertices(out, pairs), min(rnd - 1, GROW_RINGS))
         normals = out.normals.copy()
         turn = np.flatnonzero(sel & (_worst_cosines(out) < MIN_COS))
         if len(turn):
@@ -248,8 +246,7 @@ def resolve_folds(c: Cartilage, *, rounds: int | None = None
         sel = _pair_vertices(out, pairs)
         if (sel & unseen).any():
             sel &= unseen
-        for _ in range(DROP_RINGS):
-            sel |= (adj @ sel.astype(np.float64)) > 0
+        sel = grow_rings(adj, sel, DROP_RINGS)
         drop = np.asarray(c.footprint)[sel[c.faces].any(axis=1)]
     cosang = np.clip(np.einsum("ij,ij->i", c.normals[turned], out.normals[turned]), -1.0, 1.0)
     rep = FoldReport(c.name, n0, rnd, int(turned.sum()), int(lowered.sum()),

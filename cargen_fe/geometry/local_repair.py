@@ -54,6 +54,7 @@ from scipy.spatial import cKDTree
 from ..errors import GeometryError
 from ..records import Record
 from ..surface import Surface
+from ..topology import grow_rings
 from .exact import confirm_pairs
 from .intersect import intersecting_pairs
 from .triangles import corner_normals, triangle_angles, triangle_min_angles
@@ -204,8 +205,7 @@ def _relax_groups(points: np.ndarray, faces: np.ndarray, pairs: np.ndarray,
     for k in range(max_rings + 1):
         sel = np.zeros(n, dtype=bool)
         sel[faces[pairs.ravel()]] = True
-        for _ in range(k):
-            sel |= (adj @ sel.astype(np.float64)) > 0
+        sel = grow_rings(adj, sel, k)
         vs = np.flatnonzero(sel)
         sub = adj[vs]
         for _ in range(iterations * (k + 1)):

@@ -56,6 +56,7 @@ import scipy.sparse as sp
 from ..errors import GeometryError, MeshingError
 from ..records import Record
 from ..surface import Surface
+from ..topology import grow_rings
 from .edit_mesh import EditMesh as _Mesh
 from .edit_mesh import collapse_short_edges as _collapse_short
 from .edit_mesh import fix_slivers as _fix_slivers
@@ -163,12 +164,9 @@ def _smooth(m: _Mesh, verts: np.ndarray, iterations: int, tangential: bool) -> N
 
 
 def _rings(m: _Mesh, seeds: np.ndarray, k: int) -> np.ndarray:
-    adj = m.vertex_adjacency()
     mask = np.zeros(len(m.p), dtype=bool)
     mask[seeds] = True
-    for _ in range(k):
-        mask |= (adj @ mask.astype(np.float64)) > 0
-    return np.flatnonzero(mask)
+    return np.flatnonzero(grow_rings(m.vertex_adjacency(), mask, k))
 
 
 def _sharp_edges(m: _Mesh, angle: float) -> tuple[np.ndarray, np.ndarray]:
