@@ -21,6 +21,7 @@ Deterministic; the resolution is the target edge length in mm.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -572,10 +573,10 @@ def joint_phantom(joint: str, edge_length: float = 1.5) -> dict[str, Surface]:
     ['humerus', 'scapula']
     """
     j = get_joint(joint)
-    if j.name == "hip":
-        ph = hip_phantom(edge_length)
-        bones = (ph.femur, ph.pelvis)
-    else:
-        sh = shoulder_phantom(edge_length)
-        bones = (sh.humerus, sh.scapula)
-    return dict(zip(j.bones, bones, strict=True))
+    ph = _PHANTOMS[j.name](edge_length)
+    return {j.head.bone: ph.head, j.socket.bone: ph.socket}
+
+
+#: The phantom of each joint preset (:func:`joint_phantom`).
+_PHANTOMS: dict[str, Callable[[float], _Sides]] = {"hip": hip_phantom,
+                                                  "shoulder": shoulder_phantom}
