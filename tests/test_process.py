@@ -35,8 +35,9 @@ p.wait()
 """
 
 
-def _grandchild_dies_with(code: str) -> None:
-    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+def _grandchild_dies_with(code: str, env: dict | None = None) -> int:
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                              env=env)
     kids: list[int] = []
     try:
         assert parent.stdout is not None
@@ -55,6 +56,7 @@ def _grandchild_dies_with(code: str) -> None:
         while any(pid_alive(k) for k in kids) and time.monotonic() < deadline:
             time.sleep(0.1)
         assert not any(pid_alive(k) for k in kids), "the child outlived its killed parent"
+        return parent.pid
     finally:
         if parent.poll() is None:
             parent.kill()
@@ -64,8 +66,21 @@ def _grandchild_dies_with(code: str) -> None:
                 os.kill(k, signal.SIGKILL)
 
 
-def test_mesher_child_dies_with_its_parent():
-    _grandchild_dies_with(MESHER)
+def test_mesher_child_dies_with_its_parent(tmp_path):
+    from cargen_fe.meshing._child import _host_tag, sweep_stale_workdirs
+
+    pid = _grandchild_dies_with(MESHER, env={**os.environ, "TMPDIR": str(tmp_path)})
+    # the killed parent could not remove its working directory; the next call's sweep does
+    left = [p for p in tmp_path.iterdir() if p.name.startswith(f"cargen_sleeper_{pid}_")]
+    assert len(left) == 1 and (left[0] / "mesher.log").exists()
+    live = tmp_path / f"cargen_tetgen_{os.getpid()}_{_host_tag()}_abc"
+    other_host = tmp_path / f"cargen_tetgen_{pid}_{'0' * 8}_abc"
+    foreign = tmp_path / f"cargen_tetgen_{pid}_x"
+    for d in (live, other_host, foreign):
+        d.mkdir()
+    assert sweep_stale_workdirs(tmp_path) == left
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        d.name for d in (live, other_host, foreign))
 
 
 def test_febio_dies_with_its_parent():

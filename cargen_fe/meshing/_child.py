@@ -8,16 +8,25 @@ there) in a log file inside a private working directory (TetGen writes files suc
 ``_skipped.node`` into its cwd), and turns a timeout, a non-zero exit or an exception into a
 :class:`~cargen_fe.errors.MeshingError` that names the part, the tool, the cause and the
 tail of the log.
+
+The working directory is named for the process that made it and its host
+(``cargen_<tool>_<pid>_<host hash>_...`` in the temporary folder) and removed when the call
+ends. A process killed with SIGKILL (a lost Dask worker) cannot remove its own, so each call
+first removes the working directories of this host's processes that no longer exist
+(:func:`sweep_stale_workdirs`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import faulthandler
+import hashlib
 import multiprocessing as mp
 import os
+import re
 import shutil
 import signal
+import socket
 import sys
 import tempfile
 import time
@@ -31,7 +40,54 @@ import numpy as np
 from .._process import die_with_parent
 from ..errors import MeshingError
 
-__all__ = ["run_in_child"]
+__all__ = ["run_in_child", "sweep_stale_workdirs"]
+
+_WORKDIR = re.compile(r"^cargen_[a-z0-9]+_(\d+)_([0-9a-f]{8})_")
+
+
+def _host_tag() -> str:
+    return hashlib.sha1(socket.gethostname().encode()).hexdigest()[:8]
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _make_workdir(tool: str) -> str:
+    tag = re.sub(r"[^a-z0-9]", "", tool.lower()) or "mesher"
+    return tempfile.mkdtemp(prefix=f"cargen_{tag}_{os.getpid()}_{_host_tag()}_")
+
+
+def sweep_stale_workdirs(folder: str | os.PathLike[str] | None = None) -> list[Path]:
+    """Remove the mesher working directories left in ``folder`` (default: the temporary
+    folder) by processes of this host that no longer run; return the ones removed.
+
+    Directories of live processes, of other hosts (a temporary folder shared over the
+    network) and anything not named as :func:`run_in_child` names its directories are
+    left alone; errors (a directory removed meanwhile, no permission) are ignored.
+    """
+    root = Path(folder if folder is not None else tempfile.gettempdir())
+    host = _host_tag()
+    removed: list[Path] = []
+    try:
+        entries = list(root.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        m = _WORKDIR.match(entry.name)
+        if m is None or m.group(2) != host or _pid_alive(int(m.group(1))):
+            continue
+        with contextlib.suppress(OSError):
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+                removed.append(entry)
+    return removed
 
 
 def _start_method() -> str:
@@ -113,7 +169,8 @@ def run_in_child(func: Callable, *args: Any, label: str, tool: str, timeout: flo
         except Exception as exc:
             raise MeshingError(f"{label}: {tool} failed: {type(exc).__name__}: {exc}") from exc
     ctx = mp.get_context(_start_method())
-    workdir = tempfile.mkdtemp(prefix=f"cargen_{tool.lower()}_")
+    sweep_stale_workdirs()
+    workdir = _make_workdir(tool)
     log_path = Path(workdir) / "mesher.log"
     log_name = str(log_path)
     recv_conn, send_conn = ctx.Pipe(duplex=False)
