@@ -18,6 +18,13 @@ the smooth-rim step and of the whole generation.
   smallest scaled Jacobian and dihedral angle and whether every part passes the gate;
 * ``--full``: also the bones as segmented (not graded);
 * ``--markdown``: the tables as Markdown (for docs/explanation/smooth-rim.md).
+* ``--sizes``: instead, the contact area, mean thicknesses and wedges of both rims with the bones
+  graded to other joint edge lengths (``bone_mesh.joint_size`` 0.8-2 mm);
+* ``--bands``: instead, the same with rim bands (``thickness.rim_width``) of 2-4 mm;
+* ``--turns N``: instead, the same on the default graded bones as read and after N rigid
+  rotations of the whole hip (random axes, 20 degrees rms, about the first bone's
+  centroid; seed 1): the answer of a model should not depend on how the scanner held the
+  subject, so what varies between turns is the noise of the triangles' placement.
 """
 
 from __future__ import annotations
@@ -120,6 +127,92 @@ def run(mesh: bool, full: bool) -> list[dict]:
     return rows
 
 
+SIZES = (0.8, 1.0, 1.2, 1.6, 2.0)
+BANDS = (2.0, 2.5, 3.0, 3.5, 4.0)
+
+
+def _cases(kind: str, turns: int) -> list[tuple[str, np.ndarray, float, float]]:
+    """(label, rotation, joint edge length, rim band) per variant of ``kind``."""
+    from scipy.spatial.transform import Rotation
+
+    from cargen_fe.bones.params import BoneMeshParams
+    from cargen_fe.cartilage.params import ThicknessParams
+
+    js, band = BoneMeshParams().joint_size, ThicknessParams().rim_width
+    if kind == "sizes":
+        return [(f"joint_size {x:g} mm", np.eye(3), x, band) for x in SIZES]
+    if kind == "bands":
+        return [(f"rim_width {x:g} mm", np.eye(3), js, x) for x in BANDS]
+    rng = np.random.default_rng(1)
+    cases = [("as read", np.eye(3), js, band)]
+    for k in range(1, turns + 1):
+        vec = rng.normal(size=3) * np.deg2rad(20.0) / np.sqrt(3.0)
+        cases.append((f"turn {k} ({np.rad2deg(np.linalg.norm(vec)):.0f} deg)",
+                      Rotation.from_rotvec(vec).as_matrix(), js, band))
+    return cases
+
+
+def run_variants(kind: str, turns: int = 0) -> list[dict]:
+    """Contact area, coverages, mean thicknesses and the wedges' smallest scaled Jacobian of
+    both rims per joint edge length (``kind="sizes"``), per rim band (``"bands"``) or per
+    rigid rotation of the hip (``"turns"``)."""
+    import dataclasses
+
+    from cargen_fe.bones.adapt import adapt_bones
+    from cargen_fe.bones.params import BoneMeshParams
+    from cargen_fe.bones.read import JointBones
+    from cargen_fe.cartilage.generate import generate_cartilage
+    from cargen_fe.cartilage.params import CartilageParams
+    from cargen_fe.config import override
+    from cargen_fe.io import read_surface
+
+    rows = []
+    for name, (fp, pp) in _hips().items():
+        femur, pelvis = read_surface(fp)[0], read_surface(pp)[0]
+        centre = femur.points.mean(axis=0)
+        graded = None
+        for label, rot, js, band in _cases(kind, turns):
+            if graded is None or kind != "bands":
+                fe, pe = (dataclasses.replace(b, points=(b.points - centre) @ rot.T + centre)
+                          for b in (femur, pelvis))
+                mesh = BoneMeshParams(joint_size=js,
+                                      far_size=max(BoneMeshParams().far_size, js))
+                graded = adapt_bones(JointBones({"femur": fe, "pelvis": pe}), mesh,
+                                     [("femur", "pelvis")])
+            row: dict = {"hip": name, "case": label}
+            for smooth in (False, True):
+                hip = generate_cartilage(graded["femur"], graded["pelvis"],
+                                         override(CartilageParams(),
+                                                  {"rim.smooth": smooth,
+                                                   "thickness.rim_width": band}))
+                rims = [_cartilage_row(c, hip) for c in (hip.head, hip.socket)]
+                row["smooth" if smooth else "triangles"] = {
+                    "contact": hip.contact_area,
+                    "coverage": tuple(r["coverage"] for r in rims),
+                    "mean": tuple(r["mean"] for r in rims),
+                    "wedge sj": tuple(r["wedge sj"] for r in rims)}
+            rows.append(row)
+            print(f"  {name}, {label}", file=sys.stderr, flush=True)
+    return rows
+
+
+def variant_table(rows: list[dict], markdown: bool) -> str:
+    head = ["hip", "variant", "contact: triangles / smooth (mm^2)", "smooth against triangles",
+            "coverage fem / ace, smooth (mm^2)", "mean thickness fem / ace: triangles",
+            "smooth (mm)", "wedge min scaled Jacobian fem / ace: triangles", "smooth"]
+    lines = []
+    for r in rows:
+        t, s = r["triangles"], r["smooth"]
+        lines.append([r["hip"], r["case"], f"{t['contact']:.0f} / {s['contact']:.0f}",
+                      _pct(t["contact"], s["contact"]),
+                      f"{s['coverage'][0]:.0f} / {s['coverage'][1]:.0f}",
+                      f"{t['mean'][0]:.3f} / {t['mean'][1]:.3f}",
+                      f"{s['mean'][0]:.3f} / {s['mean'][1]:.3f}",
+                      f"{t['wedge sj'][0]:.3f} / {t['wedge sj'][1]:.3f}",
+                      f"{s['wedge sj'][0]:.3f} / {s['wedge sj'][1]:.3f}"])
+    return _table(head, lines, markdown)
+
+
 def _pct(a: float, b: float) -> str:
     return f"{100.0 * (b / a - 1.0):+.2f} %"
 
@@ -186,10 +279,20 @@ def main() -> int:
     ap.add_argument("--mesh", action="store_true", help="also mesh the bones (TetGen)")
     ap.add_argument("--full", action="store_true", help="also the bones as segmented")
     ap.add_argument("--markdown", action="store_true", help="Markdown tables")
+    ap.add_argument("--sizes", action="store_true",
+                    help="both rims at joint edge lengths 0.8-2 mm")
+    ap.add_argument("--bands", action="store_true",
+                    help="both rims with rim bands (thickness.rim_width) of 2-4 mm")
+    ap.add_argument("--turns", type=int, default=0, metavar="N",
+                    help="both rims after N rigid rotations of the hip")
     a = ap.parse_args()
     if not HIP.is_dir():
         print(f"shared hip not found at {HIP}")
         return 1
+    kind = "sizes" if a.sizes else "bands" if a.bands else "turns" if a.turns else ""
+    if kind:
+        print(variant_table(run_variants(kind, a.turns), a.markdown))
+        return 0
     print(tables(run(a.mesh, a.full), a.markdown))
     return 0
 
