@@ -62,6 +62,42 @@ def test_pipeline_end_to_end_and_resume(tmp_path, bones):
             < res.stages["bones"].summary["faces"]["pelvis"])
 
 
+def test_other_code_redoes_a_stage(tmp_path, bones, monkeypatch):
+    """A stage made by other cargen_fe code (a development install keeps its version number)
+    is made again, not skipped."""
+    import cargen_fe.provenance as prov
+
+    out = tmp_path / "out"
+    assert run_pipeline(bones, out, PipelineOptions(), stop_after="bones"
+                        ).stages["bones"].status == "ran"
+    assert run_pipeline(bones, out, PipelineOptions(), stop_after="bones"
+                        ).stages["bones"].status == "skipped"
+    monkeypatch.setattr(prov, "code_digest", lambda: "0" * 16)
+    assert run_pipeline(bones, out, PipelineOptions(), stop_after="bones"
+                        ).stages["bones"].status == "ran"
+    record = json.loads((out / "0_bones" / "provenance.json").read_text())
+    assert record["versions"]["cargen_fe_code"] == "0" * 16
+
+
+def test_tree_digest_sees_code_not_caches(tmp_path):
+    from cargen_fe.provenance import code_digest, tree_digest
+
+    (tmp_path / "pkg" / "sub").mkdir(parents=True)
+    (tmp_path / "pkg" / "a.py").write_text("x = 1\n")
+    (tmp_path / "pkg" / "sub" / "t.xml").write_text("<a/>")
+    d0 = tree_digest([tmp_path / "pkg"])
+    (tmp_path / "pkg" / "notes.txt").write_text("not code")
+    (tmp_path / "pkg" / "__pycache__").mkdir()
+    (tmp_path / "pkg" / "__pycache__" / "a.py").write_text("cached")
+    assert tree_digest([tmp_path / "pkg"]) == d0
+    (tmp_path / "pkg" / "a.py").write_text("x = 2\n")
+    d1 = tree_digest([tmp_path / "pkg"])
+    assert d1 != d0
+    (tmp_path / "pkg" / "a.py").rename(tmp_path / "pkg" / "b.py")
+    assert tree_digest([tmp_path / "pkg"]) not in (d0, d1)
+    assert len(code_digest()) == 16 and code_digest() == code_digest()
+
+
 def test_failure_in_a_middle_stage_keeps_earlier_outputs(tmp_path, bones, monkeypatch):
     out = tmp_path / "out"
     run_pipeline(bones, out, PipelineOptions(), stop_after="cartilage")
