@@ -53,8 +53,7 @@ def tree_digest(roots: Iterable[str | os.PathLike[str]],
         files = sorted(f for f in base.rglob("*") if f.is_file() and f.suffix in suffixes
                        and "__pycache__" not in f.parts)
         for f in files:
-            h.update(f"{k}:{f.relative_to(base).as_posix()}\0".encode())
-            h.update(hashlib.sha256(f.read_bytes()).digest())
+            h.update(f"{k}:{f.relative_to(base).as_posix()}\0{file_hash(f)}\0".encode())
     return h.hexdigest()
 
 
